@@ -43,7 +43,8 @@ fn small_params() -> BuildParams {
     }
 }
 
-fn small_set() -> &'static (ExemplarSet, Provenance) {
+/// The set of [`small_params`], built once per test run.
+pub fn small_set() -> &'static (ExemplarSet, Provenance) {
     static SET: OnceLock<(ExemplarSet, Provenance)> = OnceLock::new();
     SET.get_or_init(|| build_exemplar_set(&small_params()).unwrap())
 }

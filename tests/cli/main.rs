@@ -6,6 +6,7 @@ mod exemplars;
 mod frames;
 mod gait;
 mod metrics;
+mod outputs;
 mod sequence;
 mod synth;
 mod track;
@@ -32,5 +33,32 @@ pub fn shared_dir() -> Option<std::path::PathBuf> {
     } else {
         eprintln!("skipping: shared data folder {} is absent", dir.display());
         None
+    }
+}
+
+/// A fresh folder under the system temp folder for one test, removed on drop.
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    /// A new, empty folder named after `tag`, this process and a counter.
+    pub fn new(tag: &str) -> Scratch {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static COUNTER: AtomicUsize = AtomicUsize::new(0);
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("ecpf-cli-{}-{n}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
     }
 }

@@ -1,8 +1,8 @@
 //! Sequence folders: reading, writing, round trips and a corpus of bad inputs.
 
+use crate::Scratch;
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 
 use ecpf_cli::sequence::{Sequence, WriteOptions, read_ground_truth_csv, write_sequence};
 use ecpf_cli::{Frame, FrameSource, Joints, Result, SequenceError, SequenceInfo, View};
@@ -12,33 +12,6 @@ use serde_json::{Value, json};
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
-
-/// A scratch folder under the system temp folder, removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        static COUNTER: AtomicUsize = AtomicUsize::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!(
-            "ecpf-cli-sequence-{}-{n}-{tag}",
-            std::process::id()
-        ));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
-        Scratch(dir)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
 
 const W: u32 = 16;
 const H: u32 = 12;

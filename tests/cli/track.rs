@@ -2,9 +2,8 @@
 
 use ecpf_cli::frames::FrameSelection;
 use ecpf_cli::gait::{Motion, MotionParams, trajectory};
-use ecpf_cli::metrics::{FrameError, joint_error_mm};
-use ecpf_cli::run::{FrameSink, InitMode, run_tracker};
-use ecpf_vision::FrameResult;
+use ecpf_cli::metrics::joint_error_mm;
+use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, run_tracker};
 
 /// Prints per-frame diagnostics (exemplar error, filter error, confidence) every 10 frames.
 struct Diagnostics {
@@ -13,12 +12,8 @@ struct Diagnostics {
 }
 
 impl FrameSink for Diagnostics {
-    fn frame(
-        &mut self,
-        number: i64,
-        r: &FrameResult,
-        e: Option<&FrameError>,
-    ) -> ecpf_cli::Result<()> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+        let (number, r, e) = (record.number, record.result, record.error);
         let t = &self.truth[(number - 1) as usize];
         let ex = r
             .exemplar
@@ -135,6 +130,7 @@ fn ecpf_beats_the_classic_pf_on_a_short_walk() {
             &mut tracker,
             InitMode::Auto,
             &mut sink,
+            None,
         )
         .unwrap();
         eprintln!(
@@ -270,4 +266,66 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
         r.matched.cost
     );
     assert!(yaw_err.abs() < 10.0);
+}
+
+/// Issue 5, item 6: EC-PF through the paper's drop (frames 154–178 of 1..200 deleted) against
+/// the classic PF under the same drop, both from the take's initial pose, with the small
+/// training exemplar set above (seed 101, never an evaluation seed).
+///
+/// Measured here (walk seed 1, 500 particles): EC-PF 289 mm mean and PF 814 mm over frames
+/// 1..200 with the drop. The bound on EC-PF, 350 mm, is that figure plus about 20 %: a guard
+/// against regressions, far above the paper's 80 mm, which EC-PF does not reach yet (README,
+/// Status). The PF must stay at least 2× worse, the issue's target ratio (measured 2.8×).
+#[test]
+fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
+    let set = small_exemplars();
+    let mut take = synth::builtin("walk", 1).unwrap();
+    let info = take.info().clone();
+    let frames = FrameSelection {
+        frames: Some((1, 200)),
+        drop: vec![(154, 178)],
+        every: None,
+    }
+    .apply(info.frame_start, info.frame_count)
+    .unwrap();
+    assert_eq!(frames.len(), 175);
+    let mut means = Vec::new();
+    for filter in [FilterKind::Ecpf, FilterKind::Pf] {
+        let config = TrackerConfig {
+            filter,
+            ..TrackerConfig::default()
+        };
+        let matcher = ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap();
+        let mut tracker = Tracker::new(
+            config,
+            BodyModel::new(info.body).unwrap(),
+            vec![info.cameras[0].clone()],
+            Some(matcher),
+        )
+        .unwrap();
+        let summary = run_tracker(
+            &mut take,
+            &frames,
+            &[0],
+            &mut tracker,
+            InitMode::Auto,
+            &mut ecpf_cli::run::NullSink,
+            None,
+        )
+        .unwrap();
+        let mean = summary.error.mean_mm.unwrap();
+        eprintln!("{} through the drop: mean {mean:.0} mm", filter.name());
+        means.push(mean);
+    }
+    assert!(
+        means[0] < 350.0,
+        "EC-PF {:.0} mm through the drop",
+        means[0]
+    );
+    assert!(
+        means[1] > 2.0 * means[0],
+        "PF {:.0} mm is not measurably worse than EC-PF {:.0} mm",
+        means[1],
+        means[0]
+    );
 }

@@ -81,9 +81,7 @@
 //! [`cache_file_name`]).
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use ecpf_core::{BodyModel, BodyShape, BodyState, Camera, Intrinsics, PI, Pt3, Real, dof};
 #[cfg(doc)]
@@ -1400,36 +1398,6 @@ pub fn sidecar_path(path: &Path) -> PathBuf {
     PathBuf::from(name)
 }
 
-static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it onto `path`.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or_else(|| Path::new("."));
-    let name = path
-        .file_name()
-        .map_or_else(|| "exemplars".into(), |n| n.to_string_lossy().into_owned());
-    let temp = dir.join(format!(
-        ".{name}.tmp-{}-{}",
-        std::process::id(),
-        TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let result = (|| {
-        let mut file = std::fs::File::create(&temp)?;
-        file.write_all(bytes)?;
-        file.sync_all()?;
-        drop(file);
-        std::fs::rename(&temp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&temp);
-        return Err(io_error(path, e));
-    }
-    Ok(())
-}
-
 /// Saves `set` to `path` ([`ExemplarSet::to_bytes`]) and `provenance` to its sidecar
 /// ([`sidecar_path`], pretty JSON), each written to a temporary file and renamed into place.
 /// An existing `path` is an [`std::io::ErrorKind::AlreadyExists`] error unless `force`.
@@ -1453,8 +1421,8 @@ pub fn save_exemplar_set(
         location: "provenance".to_string(),
         message: e.to_string(),
     })?;
-    write_atomically(&sidecar_path(path), &json)?;
-    write_atomically(path, &set.to_bytes())
+    crate::atomic::write_file(&sidecar_path(path), &json)?;
+    crate::atomic::write_file(path, &set.to_bytes())
 }
 
 /// Loads an exemplar set saved by [`save_exemplar_set`]. A missing file is an
@@ -1463,15 +1431,22 @@ pub fn save_exemplar_set(
 pub fn load_exemplar_set(path: &Path) -> Result<ExemplarSet> {
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
     ExemplarSet::from_bytes(&bytes).map_err(|e| {
-        let location = match &e {
-            VisionError::Corrupt { offset, .. } => format!("byte {offset}"),
-            VisionError::InvalidParameter { .. } => "header".to_string(),
-            _ => "contents".to_string(),
+        let (location, message) = match &e {
+            VisionError::Corrupt {
+                offset,
+                what,
+                expected,
+            } => (
+                format!("byte {offset}"),
+                format!("{what} is corrupted: expected {expected}"),
+            ),
+            VisionError::InvalidParameter { .. } => ("header".to_string(), e.to_string()),
+            _ => ("contents".to_string(), e.to_string()),
         };
         SequenceError::Invalid {
             path: path.to_path_buf(),
             location,
-            message: e.to_string(),
+            message,
         }
     })
 }

@@ -2,19 +2,30 @@
 //!
 //! Exit codes: 0 on success, 2 on bad input (arguments, files), 1 on other failures.
 
-use std::path::PathBuf;
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use ecpf_cli::bvh::{
     Axis, Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_states, frame_step_for,
 };
+use ecpf_cli::config::ConfigFile;
 use ecpf_cli::frames::{FrameSelection, parse_range};
+use ecpf_cli::mcap_log::McapWriter;
+use ecpf_cli::output::{ResultsWriter, RunDescription, RunReport, Timing, report_json};
+use ecpf_cli::plot::{Series, write_error_plot};
+use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, NullSink, RunSummary, SinkSet, run_tracker};
 use ecpf_cli::sequence::{WriteOptions, write_sequence};
 use ecpf_cli::{FrameSource, SequenceError, synth};
 use ecpf_core::BodyModel;
-use ecpf_vision::{CannyParams, EdgeScratch, canny_into};
+use ecpf_vision::{
+    CannyParams, EdgeScratch, ExemplarMatcher, ExemplarSet, FilterKind, Tracker, TrackerConfig,
+    canny_into,
+};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -31,6 +42,11 @@ struct Cli {
 enum Command {
     /// Track a person through a built-in take or a sequence folder and report the error.
     Run(RunArgs),
+    /// Run EC-PF, PF and APF under the paper's conditions (normal, drop, every 4) and print
+    /// the table of errors.
+    Compare(CompareArgs),
+    /// Print every tuning parameter with its default value, as TOML for `run --config`.
+    Config,
     /// Build or inspect exemplar sets.
     #[command(subcommand)]
     Exemplars(ExemplarsCommand),
@@ -109,8 +125,10 @@ struct SynthArgs {
     selection: SelectionArgs,
 }
 
+/// Where a run's frames come from, and the tracker's settings (shared by `run` and
+/// `compare`).
 #[derive(Args, Debug)]
-struct RunArgs {
+struct TakeArgs {
     /// Built-in take: walk, jog, turn or stopgo.
     #[arg(long, default_value = "walk", conflicts_with = "input")]
     seq: String,
@@ -120,21 +138,9 @@ struct RunArgs {
     /// Seed of the built-in take.
     #[arg(long, default_value_t = 1)]
     take_seed: u64,
-    /// The filter: ecpf, pf or apf.
-    #[arg(long, default_value = "ecpf", value_parser = ["ecpf", "pf", "apf"])]
-    filter: String,
-    /// Particles.
-    #[arg(long, default_value_t = 500)]
-    particles: usize,
-    /// Annealing layers (APF).
-    #[arg(long, default_value_t = 5)]
-    layers: usize,
-    /// Cameras: 0, all, or a list like 0,2 (camera 0 is the monocular camera).
-    #[arg(long, default_value = "0")]
-    cameras: String,
-    /// Seed of the filter.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Seed of the filter [default: 0, or the config's].
+    #[arg(long)]
+    seed: Option<u64>,
     /// Initialisation: auto (initial_pose, else the exemplar estimate) or gt.
     #[arg(long, default_value = "auto", value_parser = ["auto", "gt"])]
     init: String,
@@ -144,11 +150,94 @@ struct RunArgs {
     /// Exemplar set file (default: the built-in set, built and cached on first use).
     #[arg(long, value_name = "FILE")]
     exemplars: Option<PathBuf>,
+    /// A TOML file of tuning parameters (`ecpf config` prints every one with its default);
+    /// flags given on the command line override it.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    #[command(flatten)]
+    take: TakeArgs,
+    /// The filter: ecpf, pf or apf [default: ecpf, or the config's].
+    #[arg(long, value_parser = ["ecpf", "pf", "apf"])]
+    filter: Option<String>,
+    /// Particles [default: 500, or the config's].
+    #[arg(long)]
+    particles: Option<usize>,
+    /// Annealing layers (APF) [default: 5, or the config's].
+    #[arg(long)]
+    layers: Option<usize>,
+    /// Cameras: 0, all, or a list like 0,2 (camera 0 is the monocular camera).
+    #[arg(long, default_value = "0")]
+    cameras: String,
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Write the results folder (joints.csv, pose.csv, errors.csv, summary.json,
+    /// motion.bvh, error.png).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Also draw the estimate on camera 0's frames into DIR/overlay/.
+    #[arg(long, requires = "out")]
+    overlay: bool,
+    /// Write an MCAP file (Foxglove) of the estimate, ground truth, error and frames.
+    #[arg(long, value_name = "FILE")]
+    mcap: Option<PathBuf>,
+    /// Write a Rerun recording (.rrd).
+    #[arg(long, value_name = "FILE")]
+    rrd: Option<PathBuf>,
+    /// Stream to a Rerun viewer started from `rerun` on the PATH.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream to a running Rerun viewer.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    connect: Option<String>,
+    /// Replace existing outputs.
+    #[arg(long)]
+    force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
     #[command(flatten)]
     selection: SelectionArgs,
+}
+
+#[derive(Args, Debug)]
+struct CompareArgs {
+    #[command(flatten)]
+    take: TakeArgs,
+    /// Likelihood evaluations per frame for every filter: EC-PF and PF run this many
+    /// particles, APF this many divided by its layers.
+    #[arg(long, default_value_t = 500)]
+    evaluations: usize,
+    /// Annealing layers of the APF.
+    #[arg(long, default_value_t = 5)]
+    layers: usize,
+    /// The frames deleted in the drop condition (§5.1.1).
+    #[arg(long, default_value = "154..178", value_name = "A..B")]
+    drop: String,
+    /// K of the low-frame-rate condition (§5.1.2).
+    #[arg(long, default_value_t = 4)]
+    every: u32,
+    /// Keep only source frames A..B in every condition.
+    #[arg(long, value_name = "A..B")]
+    frames: Option<String>,
+    /// Leave the multi-camera APF out.
+    #[arg(long)]
+    no_multi_camera: bool,
+    /// Print the results as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write the table (table.md, table.json), the per-frame errors (errors.csv) and one error
+    /// plot per condition with every filter.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Replace an existing output folder.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -307,119 +396,732 @@ fn parse_cameras(text: &str, count: usize) -> anyhow::Result<Vec<usize>> {
     Ok(out)
 }
 
-fn run_command(args: &RunArgs) -> anyhow::Result<()> {
-    use ecpf_cli::run::{InitMode, NullSink, run_tracker};
-    use ecpf_vision::{ExemplarMatcher, FilterKind, MatchParams, Tracker, TrackerConfig};
-    if args.particles == 0 {
+/// The Ctrl-C flag: the first Ctrl-C (or SIGTERM) asks the run to stop after the current
+/// frame and finish its files; a second one exits at once.
+fn stop_flag() -> &'static AtomicBool {
+    static STOP: OnceLock<&'static AtomicBool> = OnceLock::new();
+    STOP.get_or_init(|| {
+        let flag: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
+        let result = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!("\nstopping after this frame; the outputs keep the frames done (Ctrl-C again to quit now)");
+        });
+        if let Err(e) = result {
+            eprintln!("warning: Ctrl-C will not finish the outputs cleanly: {e}");
+        }
+        flag
+    })
+}
+
+/// The take, its tracker settings and exemplars: what `run` and `compare` share.
+struct Setup {
+    source: Box<dyn FrameSource>,
+    info: ecpf_cli::SequenceInfo,
+    config: ConfigFile,
+    init: InitMode,
+}
+
+impl Setup {
+    fn open(take: &TakeArgs) -> anyhow::Result<Self> {
+        if take.threads > 0 {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(take.threads)
+                .build_global()
+                .context("--threads: cannot start the thread pool")?;
+        }
+        let mut config = match &take.config {
+            Some(path) => ConfigFile::load(path).map_err(bad)?,
+            None => ConfigFile::default(),
+        };
+        if let Some(seed) = take.seed {
+            config.tracker.particles.seed = seed;
+        }
+        let source: Box<dyn FrameSource> = match &take.input {
+            Some(dir) => Box::new(ecpf_cli::sequence::Sequence::open(dir).map_err(bad)?),
+            None => Box::new(synth::builtin(&take.seq, take.take_seed).map_err(bad)?),
+        };
+        let info = source.info().clone();
+        let init = if take.init == "gt" {
+            InitMode::GroundTruth
+        } else {
+            InitMode::Auto
+        };
+        Ok(Self {
+            source,
+            info,
+            config,
+            init,
+        })
+    }
+
+    /// Whether a run of `filter` needs exemplars: EC-PF always, the baselines only to start
+    /// a take that gives no initial pose.
+    fn needs_exemplars(&self, filter: FilterKind) -> bool {
+        filter == FilterKind::Ecpf
+            || (self.init == InitMode::Auto && self.info.initial_pose.is_none())
+    }
+
+    fn tracker(
+        &self,
+        tracker_config: &TrackerConfig,
+        cameras: &[usize],
+        exemplars: Option<&ExemplarSet>,
+    ) -> anyhow::Result<Tracker> {
+        tracker_config.validate().map_err(bad)?;
+        let matcher = exemplars
+            .map(|set| ExemplarMatcher::new(set.clone(), self.config.matching))
+            .transpose()
+            .map_err(bad)?;
+        let model = BodyModel::new(self.info.body).map_err(bad)?;
+        let rig: Vec<_> = cameras
+            .iter()
+            .map(|&c| self.info.cameras[c].clone())
+            .collect();
+        Tracker::new(tracker_config.clone(), model, rig, matcher).map_err(bad)
+    }
+}
+
+fn load_exemplars(path: Option<&Path>) -> anyhow::Result<ExemplarSet> {
+    match path {
+        Some(path) => Ok(ecpf_cli::exemplars::load_exemplar_set(path).map_err(bad)?),
+        None => Ok(ecpf_cli::exemplars::default_exemplar_set()?),
+    }
+}
+
+/// Output errors: an output that exists, or a bad output path, is the user's input; a failure
+/// to write (disk full) is not.
+fn output_error(e: SequenceError) -> anyhow::Error {
+    match &e {
+        SequenceError::Io { source, .. }
+            if !matches!(
+                source.kind(),
+                std::io::ErrorKind::AlreadyExists
+                    | std::io::ErrorKind::NotFound
+                    | std::io::ErrorKind::PermissionDenied
+                    | std::io::ErrorKind::InvalidInput
+                    | std::io::ErrorKind::NotADirectory
+                    | std::io::ErrorKind::IsADirectory
+                    | std::io::ErrorKind::ReadOnlyFilesystem
+            ) =>
+        {
+            anyhow::Error::new(e)
+        }
+        _ => bad(e),
+    }
+}
+
+/// Shows frame, fps and the running error on a terminal.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    start: std::time::Instant,
+    error_sum: f64,
+    error_count: usize,
+}
+
+impl Progress {
+    fn new(frames: usize) -> Self {
+        let bar = indicatif::ProgressBar::new(frames as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:32} {pos}/{len} frames  {msg}  [{elapsed_precise}, {eta} left]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Self {
+            bar,
+            start: std::time::Instant::now(),
+            error_sum: 0.0,
+            error_count: 0,
+        }
+    }
+}
+
+impl FrameSink for Progress {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+        if let Some(e) = record.error.and_then(|e| e.error_mm) {
+            self.error_sum += e;
+            self.error_count += 1;
+        }
+        let done = self.bar.position() + 1;
+        let fps = done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        let error = if self.error_count > 0 {
+            format!(
+                "mean error {:.0} mm",
+                self.error_sum / self.error_count as f64
+            )
+        } else {
+            String::new()
+        };
+        self.bar
+            .set_message(format!("frame {}  {fps:.1} fps  {error}", record.number));
+        self.bar.inc(1);
+        Ok(())
+    }
+
+    fn finish(&mut self, _summary: &RunSummary) -> ecpf_cli::Result<()> {
+        self.bar.finish_and_clear();
+        Ok(())
+    }
+}
+
+/// Checks before the run that every output can be written, so a bad path fails at once.
+fn check_outputs(args: &RunArgs) -> anyhow::Result<()> {
+    if let Some(dir) = &args.out {
+        ecpf_cli::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
+        ecpf_cli::atomic::check_writable(dir).map_err(output_error)?;
+    }
+    for file in [&args.mcap, &args.rrd].into_iter().flatten() {
+        ecpf_cli::atomic::check_target_file(file, args.force).map_err(output_error)?;
+        ecpf_cli::atomic::check_writable(file).map_err(output_error)?;
+    }
+    let paths: Vec<&PathBuf> = [&args.out, &args.mcap, &args.rrd]
+        .into_iter()
+        .flatten()
+        .collect();
+    for (i, a) in paths.iter().enumerate() {
+        if paths[..i].contains(a) {
+            bail!(BadInput(anyhow::anyhow!(
+                "{} is given for two outputs",
+                a.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(feature = "rerun")]
+fn rerun_sink(
+    args: &RunArgs,
+    info: &ecpf_cli::SequenceInfo,
+    cameras: &[usize],
+) -> anyhow::Result<Vec<Box<dyn FrameSink>>> {
+    use ecpf_cli::rerun_log::{RerunLogger, RerunTarget};
+    let mut targets = Vec::new();
+    if let Some(path) = &args.rrd {
+        targets.push(RerunTarget::File(path.clone()));
+    }
+    if args.spawn {
+        targets.push(RerunTarget::Spawn);
+    }
+    if let Some(url) = &args.connect {
+        targets.push(RerunTarget::Connect(url.clone()));
+    }
+    let mut sinks: Vec<Box<dyn FrameSink>> = Vec::new();
+    for target in &targets {
+        sinks.push(Box::new(
+            RerunLogger::create(target, args.force, info, cameras).map_err(output_error)?,
+        ));
+    }
+    Ok(sinks)
+}
+
+#[cfg(not(feature = "rerun"))]
+fn rerun_sink(
+    args: &RunArgs,
+    _info: &ecpf_cli::SequenceInfo,
+    _cameras: &[usize],
+) -> anyhow::Result<Vec<Box<dyn FrameSink>>> {
+    if args.rrd.is_some() || args.spawn || args.connect.is_some() {
+        bail!(BadInput(anyhow::anyhow!(
+            "--rrd, --spawn and --connect need the `rerun` feature of ecpf-cli (on by default)"
+        )));
+    }
+    Ok(Vec::new())
+}
+
+fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    let mut setup = Setup::open(&args.take)?;
+    let mut tracker_config = setup.config.tracker.clone();
+    if let Some(filter) = &args.filter {
+        tracker_config.filter = parse_filter(filter);
+    }
+    if let Some(n) = args.particles {
+        tracker_config.particles.particles = n;
+    }
+    if let Some(n) = args.layers {
+        tracker_config.annealing.layers = n;
+    }
+    if tracker_config.particles.particles == 0 {
         bail!(BadInput(anyhow::anyhow!(
             "--particles 0: at least 1 particle is needed"
         )));
     }
-    if args.layers == 0 {
+    if tracker_config.annealing.layers == 0 {
         bail!(BadInput(anyhow::anyhow!(
             "--layers 0: at least 1 layer is needed"
         )));
     }
-    if args.threads > 0 {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(args.threads)
-            .build_global()
-            .context("--threads: cannot start the thread pool")?;
-    }
-    let selection = args.selection.selection().map_err(bad)?;
-    let mut source: Box<dyn FrameSource> = match &args.input {
-        Some(dir) => Box::new(ecpf_cli::sequence::Sequence::open(dir).map_err(bad)?),
-        None => Box::new(synth::builtin(&args.seq, args.take_seed).map_err(bad)?),
-    };
-    let info = source.info().clone();
-    let frames = selection
+    let info = setup.info.clone();
+    let frames = args
+        .selection
+        .selection()
+        .map_err(bad)?
         .apply(info.frame_start, info.frame_count)
         .map_err(bad)?;
     let cameras = parse_cameras(&args.cameras, info.cameras.len())?;
-    let filter = match args.filter.as_str() {
+    check_outputs(args)?;
+    let filter = tracker_config.filter;
+    let exemplars = if setup.needs_exemplars(filter) {
+        Some(load_exemplars(args.take.exemplars.as_deref())?)
+    } else {
+        None
+    };
+    let mut tracker = setup.tracker(&tracker_config, &cameras, exemplars.as_ref())?;
+    let description = RunDescription {
+        filter: filter.name().to_string(),
+        sequence: info.name.clone(),
+        cameras: cameras.clone(),
+        particles: tracker_config.particles.particles,
+        layers: if filter == FilterKind::Apf {
+            tracker_config.annealing.layers
+        } else {
+            1
+        },
+        seed: tracker_config.particles.seed,
+        init: args.take.init.clone(),
+    };
+    let mut sinks = SinkSet::new();
+    if !args.quiet && std::io::stderr().is_terminal() {
+        sinks.push(Box::new(Progress::new(frames.len())));
+    }
+    if let Some(path) = &args.mcap {
+        sinks.push(Box::new(
+            McapWriter::create(path, args.force, &info, &cameras).map_err(output_error)?,
+        ));
+    }
+    for sink in rerun_sink(args, &info, &cameras)? {
+        sinks.push(sink);
+    }
+    // The results folder goes last: it is told the timing once the others are done.
+    let mut results = match &args.out {
+        Some(dir) => Some(
+            ResultsWriter::create(
+                dir,
+                args.force,
+                description.clone(),
+                &info,
+                tracker.model().clone(),
+                args.overlay,
+            )
+            .map_err(output_error)?,
+        ),
+        None => None,
+    };
+    let start = std::time::Instant::now();
+    let stop = stop_flag();
+    let summary = {
+        let mut both = OutputsThenResults {
+            sinks: &mut sinks,
+            results: results.as_mut(),
+            start,
+        };
+        run_tracker(
+            setup.source.as_mut(),
+            &frames,
+            &cameras,
+            &mut tracker,
+            setup.init,
+            &mut both,
+            Some(stop),
+        )
+        .map_err(run_error)?
+    };
+    let timing = Timing::new(&summary, start.elapsed().as_secs_f64());
+    let report = RunReport::new(&description, &summary);
+    if args.json {
+        println!("{}", report_json(&report, &timing));
+    } else {
+        print_report(&report, &timing, info.cameras.len());
+        if let Some(r) = &results {
+            println!("results written to {}", r.dest().display());
+        }
+    }
+    Ok(if summary.interrupted {
+        ExitCode::from(130)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// The run's sinks, then the results folder, which gets the timing before it finishes.
+struct OutputsThenResults<'a> {
+    sinks: &'a mut SinkSet,
+    results: Option<&'a mut ResultsWriter>,
+    start: std::time::Instant,
+}
+
+impl FrameSink for OutputsThenResults<'_> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+        self.sinks.frame(record)?;
+        if let Some(r) = self.results.as_mut() {
+            r.frame(record)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &RunSummary) -> ecpf_cli::Result<()> {
+        let first = self.sinks.finish(summary);
+        if let Some(r) = self.results.as_mut() {
+            r.set_timing(Timing::new(summary, self.start.elapsed().as_secs_f64()));
+            r.finish(summary)?;
+        }
+        first
+    }
+}
+
+/// A run's error: reading the take's files is the input's fault (exit 2), writing outputs is
+/// judged as [`output_error`].
+fn run_error(e: SequenceError) -> anyhow::Error {
+    match &e {
+        SequenceError::Io { path, .. } if !path.exists() || path.is_dir() => bad(e),
+        SequenceError::Io { .. } => output_error(e),
+        _ => bad(e),
+    }
+}
+
+fn parse_filter(name: &str) -> FilterKind {
+    match name {
         "pf" => FilterKind::Pf,
         "apf" => FilterKind::Apf,
         _ => FilterKind::Ecpf,
-    };
-    let init = if args.init == "gt" {
-        InitMode::GroundTruth
-    } else {
-        InitMode::Auto
-    };
-    let mut config = TrackerConfig {
-        filter,
-        ..TrackerConfig::default()
-    };
-    config.particles.particles = args.particles;
-    config.particles.seed = args.seed;
-    config.annealing.layers = args.layers;
-    let set = match &args.exemplars {
-        Some(path) => ecpf_cli::exemplars::load_exemplar_set(path).map_err(bad)?,
-        None => ecpf_cli::exemplars::default_exemplar_set()?,
-    };
-    let matcher = ExemplarMatcher::new(set, MatchParams::default()).map_err(bad)?;
-    let model = BodyModel::new(info.body).map_err(bad)?;
-    let rig: Vec<_> = cameras.iter().map(|&c| info.cameras[c].clone()).collect();
-    let mut tracker = Tracker::new(config, model, rig, Some(matcher)).map_err(bad)?;
-    let start = std::time::Instant::now();
-    let summary = run_tracker(
-        source.as_mut(),
-        &frames,
-        &cameras,
-        &mut tracker,
-        init,
-        &mut NullSink,
-    )
-    .map_err(bad)?;
-    let elapsed = start.elapsed().as_secs_f64();
-    let fps = summary.frames as f64 / elapsed.max(1e-9);
-    let tracked_s = summary.times.track_s + summary.times.preprocess_s;
-    let json = serde_json::json!({
-        "filter": filter.name(),
-        "sequence": info.name,
-        "cameras": cameras,
-        "frames": summary.frames,
-        "estimated_frames": summary.estimated,
-        "skipped_frames": summary.error.skipped,
-        "mean_error_mm": summary.error.mean_mm,
-        "median_error_mm": summary.error.median_mm,
-        "p90_error_mm": summary.error.p90_mm,
-        "max_error_mm": summary.error.max_mm,
-        "share_under_100mm": summary.error.share_under_100mm,
-        "unobserved_frames": summary.unobserved,
-        "initialized_frames": summary.initialized,
-        "likelihood_evaluations_per_frame": summary.evaluations_per_frame,
-        "fps": fps,
-        "fps_excluding_decode": summary.frames as f64 / tracked_s.max(1e-9),
-        "seconds": {
-            "decode": summary.times.decode_s,
-            "preprocess": summary.times.preprocess_s,
-            "track": summary.times.track_s,
-        },
-    });
-    if args.json {
-        println!("{json}");
-    } else {
-        let mm = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.0} mm"));
-        println!(
-            "{} on `{}` ({} camera{}): {} frames, {} with an estimate",
-            filter.name(),
-            info.name,
-            cameras.len(),
-            if cameras.len() == 1 { "" } else { "s" },
-            summary.frames,
-            summary.estimated
-        );
-        println!(
-            "error: mean {}, median {}, max {} ({} frames without ground truth)",
-            mm(summary.error.mean_mm),
-            mm(summary.error.median_mm),
-            mm(summary.error.max_mm),
-            summary.error.skipped
-        );
-        println!("speed: {fps:.1} frames/s ({elapsed:.1} s)");
     }
-    Ok(())
+}
+
+fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
+    let mm = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.0} mm"));
+    let n = report.run.cameras.len();
+    println!(
+        "{} on `{}` ({n} of {take_cameras} camera{}): {} frames, {} with an estimate{}",
+        report.run.filter,
+        report.run.sequence,
+        if take_cameras == 1 { "" } else { "s" },
+        report.frames,
+        report.estimated_frames,
+        if report.interrupted {
+            " (interrupted)"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "error: mean {}, median {}, max {} ({} frames without ground truth)",
+        mm(report.mean_error_mm),
+        mm(report.median_error_mm),
+        mm(report.max_error_mm),
+        report.skipped_frames
+    );
+    if !report.unobserved_frames.is_empty() {
+        let frames = &report.unobserved_frames;
+        let list: Vec<String> = frames.iter().take(8).map(|n| n.to_string()).collect();
+        println!(
+            "no usable observation in {} frame{}: {}{}",
+            frames.len(),
+            if frames.len() == 1 { "" } else { "s" },
+            list.join(", "),
+            if frames.len() > 8 { ", ..." } else { "" }
+        );
+    }
+    println!(
+        "speed: {:.1} frames/s ({:.1} s; {:.1} frames/s without frame decoding)",
+        timing.fps, timing.wall_s, timing.fps_excluding_decode
+    );
+}
+
+/// One condition of the paper's experiments.
+struct Condition {
+    name: &'static str,
+    selection: FrameSelection,
+}
+
+fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
+    let mut setup = Setup::open(&args.take)?;
+    let info = setup.info.clone();
+    if args.evaluations == 0 || args.layers == 0 {
+        bail!(BadInput(anyhow::anyhow!(
+            "--evaluations and --layers must be at least 1"
+        )));
+    }
+    if args.evaluations < args.layers {
+        bail!(BadInput(anyhow::anyhow!(
+            "--evaluations {} is below --layers {}: the APF needs a particle per layer",
+            args.evaluations,
+            args.layers
+        )));
+    }
+    if args.every == 0 {
+        bail!(BadInput(anyhow::anyhow!("--every 0: K must be at least 1")));
+    }
+    let frames_range = args
+        .frames
+        .as_deref()
+        .map(|t| parse_range("--frames", t))
+        .transpose()
+        .map_err(bad)?;
+    let drop = parse_range("--drop", &args.drop).map_err(bad)?;
+    let conditions = [
+        Condition {
+            name: "normal",
+            selection: FrameSelection {
+                frames: frames_range,
+                ..FrameSelection::default()
+            },
+        },
+        Condition {
+            name: "drop",
+            selection: FrameSelection {
+                frames: frames_range,
+                drop: vec![drop],
+                every: None,
+            },
+        },
+        Condition {
+            name: "every",
+            selection: FrameSelection {
+                frames: frames_range,
+                drop: Vec::new(),
+                every: Some(args.every),
+            },
+        },
+    ];
+    let mut selections = Vec::new();
+    for c in &conditions {
+        selections.push(
+            c.selection
+                .apply(info.frame_start, info.frame_count)
+                .map_err(bad)?,
+        );
+    }
+    if let Some(dir) = &args.out {
+        ecpf_cli::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
+        ecpf_cli::atomic::check_writable(dir).map_err(output_error)?;
+    }
+    let all: Vec<usize> = (0..info.cameras.len()).collect();
+    let mut runs: Vec<(FilterKind, Vec<usize>)> = vec![
+        (FilterKind::Ecpf, vec![0]),
+        (FilterKind::Pf, vec![0]),
+        (FilterKind::Apf, vec![0]),
+    ];
+    if info.cameras.len() > 1 && !args.no_multi_camera {
+        runs.push((FilterKind::Apf, all));
+    }
+    let exemplars = if runs.iter().any(|(f, _)| setup.needs_exemplars(*f)) {
+        Some(load_exemplars(args.take.exemplars.as_deref())?)
+    } else {
+        None
+    };
+    let stop = stop_flag();
+    let mut rows = Vec::new();
+    for (filter, cameras) in &runs {
+        let mut config = setup.config.tracker.clone();
+        config.filter = *filter;
+        if *filter == FilterKind::Apf {
+            config.annealing.layers = args.layers;
+            config.particles.particles = args.evaluations / args.layers;
+        } else {
+            config.particles.particles = args.evaluations;
+        }
+        let label = format!(
+            "{} ({} cam{})",
+            filter.name(),
+            cameras.len(),
+            if cameras.len() == 1 { "" } else { "s" }
+        );
+        for (condition, frames) in conditions.iter().zip(&selections) {
+            let mut tracker = setup.tracker(&config, cameras, exemplars.as_ref())?;
+            let started = std::time::Instant::now();
+            let summary = run_tracker(
+                setup.source.as_mut(),
+                frames,
+                cameras,
+                &mut tracker,
+                setup.init,
+                &mut NullSink,
+                Some(stop),
+            )
+            .map_err(run_error)?;
+            if summary.interrupted {
+                eprintln!("interrupted; nothing written");
+                return Ok(ExitCode::from(130));
+            }
+            let row = CompareRow {
+                filter: filter.name().to_string(),
+                cameras: cameras.clone(),
+                label: label.clone(),
+                condition: condition.name.to_string(),
+                particles: config.particles.particles,
+                layers: if *filter == FilterKind::Apf {
+                    args.layers
+                } else {
+                    1
+                },
+                frames: summary.frames,
+                mean_error_mm: summary.error.mean_mm,
+                max_error_mm: summary.error.max_mm,
+                likelihood_evaluations_per_frame: summary.evaluations_per_frame,
+                fps: summary.frames as f64 / started.elapsed().as_secs_f64().max(1e-9),
+                per_frame: summary
+                    .per_frame
+                    .iter()
+                    .map(|f| (f.frame, f.error_mm))
+                    .collect(),
+            };
+            if !args.json {
+                eprintln!(
+                    "{label:<16} {:<7} mean {:>6} mm, max {:>6} mm",
+                    condition.name,
+                    fmt_mm(row.mean_error_mm),
+                    fmt_mm(row.max_error_mm)
+                );
+            }
+            rows.push(row);
+        }
+    }
+    let table = compare_table(&rows, args);
+    if args.json {
+        println!("{}", serde_json::to_string(&compare_json(&rows))?);
+    } else {
+        print!("{table}");
+    }
+    if let Some(dir) = &args.out {
+        write_compare(dir, args, &info.name, &rows, &table)?;
+        if !args.json {
+            println!("written to {}", dir.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// One filter under one condition.
+struct CompareRow {
+    filter: String,
+    cameras: Vec<usize>,
+    label: String,
+    condition: String,
+    particles: usize,
+    layers: usize,
+    frames: usize,
+    mean_error_mm: Option<f64>,
+    max_error_mm: Option<f64>,
+    likelihood_evaluations_per_frame: f64,
+    fps: f64,
+    per_frame: Vec<(i64, Option<f64>)>,
+}
+
+fn fmt_mm(v: Option<f64>) -> String {
+    v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.0}"))
+}
+
+fn compare_json(rows: &[CompareRow]) -> serde_json::Value {
+    serde_json::Value::Array(
+        rows.iter()
+            .map(|r| {
+                serde_json::json!({
+                    "filter": r.filter,
+                    "cameras": r.cameras,
+                    "condition": r.condition,
+                    "particles": r.particles,
+                    "layers": r.layers,
+                    "frames": r.frames,
+                    "mean_error_mm": r.mean_error_mm,
+                    "max_error_mm": r.max_error_mm,
+                    "likelihood_evaluations_per_frame": r.likelihood_evaluations_per_frame,
+                    "fps": r.fps,
+                })
+            })
+            .collect(),
+    )
+}
+
+/// The paper-style table: a row per filter, mean / max error per condition.
+fn compare_table(rows: &[CompareRow], args: &CompareArgs) -> String {
+    let mut labels: Vec<&str> = Vec::new();
+    for r in rows {
+        if !labels.contains(&r.label.as_str()) {
+            labels.push(&r.label);
+        }
+    }
+    let mut t = format!(
+        "| filter | normal: mean / max (mm) | drop {}: mean / max (mm) | every {}: mean / max (mm) | evaluations per frame |\n| --- | --- | --- | --- | --- |\n",
+        args.drop, args.every
+    );
+    for label in labels {
+        let cell = |c: &str| {
+            rows.iter()
+                .find(|r| r.label == label && r.condition == c)
+                .map_or_else(String::new, |r| {
+                    format!("{} / {}", fmt_mm(r.mean_error_mm), fmt_mm(r.max_error_mm))
+                })
+        };
+        let evals = rows
+            .iter()
+            .find(|r| r.label == label)
+            .map_or(0.0, |r| r.likelihood_evaluations_per_frame);
+        t.push_str(&format!(
+            "| {label} | {} | {} | {} | {evals:.0} |\n",
+            cell("normal"),
+            cell("drop"),
+            cell("every")
+        ));
+    }
+    t
+}
+
+fn write_compare(
+    dir: &Path,
+    args: &CompareArgs,
+    sequence: &str,
+    rows: &[CompareRow],
+    table: &str,
+) -> anyhow::Result<()> {
+    let tmp = ecpf_cli::atomic::temp_dir_for(dir).map_err(output_error)?;
+    let result = (|| -> anyhow::Result<()> {
+        ecpf_cli::atomic::write_file(&tmp.join("table.md"), table.as_bytes())?;
+        let json = serde_json::to_string_pretty(&compare_json(rows))? + "\n";
+        ecpf_cli::atomic::write_file(&tmp.join("table.json"), json.as_bytes())?;
+        let mut csv = String::from("filter,cameras,condition,frame,error_mm\n");
+        for r in rows {
+            let cameras: Vec<String> = r.cameras.iter().map(|c| c.to_string()).collect();
+            for (frame, error) in &r.per_frame {
+                let error = error.map_or_else(String::new, |e| e.to_string());
+                csv.push_str(&format!(
+                    "{},{},{},{frame},{error}\n",
+                    r.filter,
+                    cameras.join(" "),
+                    r.condition
+                ));
+            }
+        }
+        ecpf_cli::atomic::write_file(&tmp.join("errors.csv"), csv.as_bytes())?;
+        for condition in ["normal", "drop", "every"] {
+            let series: Vec<Series> = rows
+                .iter()
+                .filter(|r| r.condition == condition)
+                .map(|r| Series {
+                    label: r.label.clone(),
+                    points: r.per_frame.clone(),
+                })
+                .collect();
+            let title = match condition {
+                "drop" => format!("{sequence}, frames {} dropped", args.drop),
+                "every" => format!("{sequence}, every {}th frame", args.every),
+                _ => format!("{sequence}, all frames"),
+            };
+            write_error_plot(&tmp.join(format!("error-{condition}.png")), &title, &series)?;
+        }
+        ecpf_cli::atomic::install_dir(&tmp, dir, args.force)?;
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+fn config_command() -> anyhow::Result<ExitCode> {
+    print!("{}", ConfigFile::default_toml());
+    Ok(ExitCode::SUCCESS)
 }
 
 fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<()> {
@@ -510,12 +1212,14 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(args) => run_command(args),
-        Command::Exemplars(command) => exemplars_command(command),
-        Command::Synth(args) => synth_command(args),
-        Command::Edges(args) => edges_command(args),
+        Command::Compare(args) => compare_command(args),
+        Command::Config => config_command(),
+        Command::Exemplars(command) => exemplars_command(command).map(|()| ExitCode::SUCCESS),
+        Command::Synth(args) => synth_command(args).map(|()| ExitCode::SUCCESS),
+        Command::Edges(args) => edges_command(args).map(|()| ExitCode::SUCCESS),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {}", error_chain(&e));
             if e.downcast_ref::<BadInput>().is_some() {

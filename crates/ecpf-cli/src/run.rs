@@ -3,6 +3,7 @@
 //! [`FrameSink`], and the run is scored against the ground truth (for evaluation only: the
 //! tracker never sees it, except through an explicit `--init gt`).
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use ecpf_core::{BodyState, Camera};
@@ -15,7 +16,7 @@ use serde::Serialize;
 
 use crate::error::{Result, SequenceError};
 use crate::metrics::{ErrorSummary, FrameError};
-use crate::source::{Frame, FrameSource};
+use crate::source::{Frame, FrameSource, Joints};
 
 /// How the track starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,16 +28,39 @@ pub enum InitMode {
     GroundTruth,
 }
 
+/// Everything known about one tracked frame, as a [`FrameSink`] receives it.
+#[derive(Clone, Copy)]
+pub struct FrameRecord<'a> {
+    /// The source's frame number.
+    pub number: i64,
+    /// Time of the frame since the take's first frame, s (from the take's frame rate).
+    pub time_s: f64,
+    /// The tracker's result.
+    pub result: &'a FrameResult,
+    /// The errors against the ground truth, when the take has ground truth for the frame and
+    /// the tracker gave an estimate.
+    pub error: Option<&'a FrameError>,
+    /// The ground truth, for display and evaluation only.
+    pub truth: Option<&'a Joints>,
+    /// The frame as read, every camera of the take.
+    pub frame: &'a Frame,
+    /// The take's cameras the tracker uses, as indices into [`crate::SequenceInfo::cameras`].
+    pub cameras: &'a [usize],
+    /// The tracker after the step (its particles, model and cameras).
+    pub tracker: &'a Tracker,
+}
+
 /// Receives the tracker's output frame by frame (CSV, MCAP, Rerun, the terminal, ...).
 pub trait FrameSink {
-    /// One tracked frame: its source number, the tracker's result and, when the take has
-    /// ground truth for it, the errors.
-    fn frame(
-        &mut self,
-        number: i64,
-        result: &FrameResult,
-        error: Option<&FrameError>,
-    ) -> Result<()>;
+    /// One tracked frame.
+    fn frame(&mut self, record: &FrameRecord<'_>) -> Result<()>;
+
+    /// The run is over (complete or interrupted): write what is left and close the outputs.
+    /// Called once, also after an interruption, so the files hold every frame done; not
+    /// called when the run fails, and a sink dropped unfinished leaves no output.
+    fn finish(&mut self, _summary: &RunSummary) -> Result<()> {
+        Ok(())
+    }
 }
 
 /// A sink that keeps nothing.
@@ -44,8 +68,54 @@ pub trait FrameSink {
 pub struct NullSink;
 
 impl FrameSink for NullSink {
-    fn frame(&mut self, _: i64, _: &FrameResult, _: Option<&FrameError>) -> Result<()> {
+    fn frame(&mut self, _: &FrameRecord<'_>) -> Result<()> {
         Ok(())
+    }
+}
+
+/// Several sinks fed in order.
+#[derive(Default)]
+pub struct SinkSet {
+    sinks: Vec<Box<dyn FrameSink>>,
+}
+
+impl SinkSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a sink.
+    pub fn push(&mut self, sink: Box<dyn FrameSink>) {
+        self.sinks.push(sink);
+    }
+
+    /// Number of sinks.
+    pub fn len(&self) -> usize {
+        self.sinks.len()
+    }
+
+    /// Whether there is none.
+    pub fn is_empty(&self) -> bool {
+        self.sinks.is_empty()
+    }
+}
+
+impl FrameSink for SinkSet {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> Result<()> {
+        self.sinks.iter_mut().try_for_each(|s| s.frame(record))
+    }
+
+    /// Finishes every sink, even when one fails; the first error is returned.
+    fn finish(&mut self, summary: &RunSummary) -> Result<()> {
+        let mut first = Ok(());
+        for sink in &mut self.sinks {
+            let r = sink.finish(summary);
+            if first.is_ok() {
+                first = r;
+            }
+        }
+        first
     }
 }
 
@@ -58,6 +128,8 @@ pub struct StageTimes {
     pub preprocess_s: f64,
     /// The tracker (observations, exemplar estimate, particles).
     pub track_s: f64,
+    /// Of `track_s`: the tracker's stages.
+    pub tracker: ecpf_vision::StepTimes,
 }
 
 /// What a run produced.
@@ -79,6 +151,8 @@ pub struct RunSummary {
     pub times: StageTimes,
     /// Likelihood evaluations per frame, on average.
     pub evaluations_per_frame: f64,
+    /// Whether the run was stopped early (Ctrl-C); the figures cover the frames done.
+    pub interrupted: bool,
 }
 
 /// Silhouettes for takes without masks: a per-pixel Gaussian mixture per camera, learned from
@@ -153,6 +227,11 @@ impl Silhouettes {
 /// Runs `tracker` over `frames` of `source` (using the cameras `cameras`, camera 0 of the
 /// tracker first), sending each result to `sink`. `init` picks the start; ground truth is read
 /// only for scoring and for [`InitMode::GroundTruth`].
+///
+/// When `stop` becomes true (Ctrl-C), the run ends after the current frame. Whether it ends
+/// that way or completes, the sink's [`FrameSink::finish`] is called with the frames done, so
+/// its files are complete and readable. When a frame fails (a corrupt file), `finish` is not
+/// called and the error is returned: sinks drop their temporary files, so nothing is written.
 pub fn run_tracker(
     source: &mut dyn FrameSource,
     frames: &[i64],
@@ -160,7 +239,70 @@ pub fn run_tracker(
     tracker: &mut Tracker,
     init: InitMode,
     sink: &mut dyn FrameSink,
+    stop: Option<&AtomicBool>,
 ) -> Result<RunSummary> {
+    let mut state = RunState::new(frames.len());
+    let outcome = track_frames(
+        source, frames, cameras, tracker, init, sink, stop, &mut state,
+    );
+    outcome?;
+    let summary = state.summary();
+    sink.finish(&summary)?;
+    Ok(summary)
+}
+
+/// What a run accumulates frame by frame.
+struct RunState {
+    times: StageTimes,
+    per_frame: Vec<FrameError>,
+    unobserved: Vec<i64>,
+    initialized: Vec<i64>,
+    estimated: usize,
+    evaluations: usize,
+    done: usize,
+    interrupted: bool,
+}
+
+impl RunState {
+    fn new(frames: usize) -> Self {
+        Self {
+            times: StageTimes::default(),
+            per_frame: Vec::with_capacity(frames),
+            unobserved: Vec::new(),
+            initialized: Vec::new(),
+            estimated: 0,
+            evaluations: 0,
+            done: 0,
+            interrupted: false,
+        }
+    }
+
+    fn summary(&self) -> RunSummary {
+        RunSummary {
+            frames: self.done,
+            estimated: self.estimated,
+            unobserved: self.unobserved.clone(),
+            initialized: self.initialized.clone(),
+            error: ErrorSummary::from_frames(&self.per_frame),
+            per_frame: self.per_frame.clone(),
+            times: self.times,
+            evaluations_per_frame: self.evaluations as f64 / self.done.max(1) as f64,
+            interrupted: self.interrupted,
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn track_frames(
+    source: &mut dyn FrameSource,
+    frames: &[i64],
+    cameras: &[usize],
+    tracker: &mut Tracker,
+    init: InitMode,
+    sink: &mut dyn FrameSink,
+    stop: Option<&AtomicBool>,
+    state: &mut RunState,
+) -> Result<()> {
     let info = source.info().clone();
     let first = *frames.first().ok_or_else(|| SequenceError::Argument {
         name: "frames",
@@ -191,15 +333,13 @@ pub fn run_tracker(
     } else {
         Some(Silhouettes::learn(source, cameras, frames)?)
     };
-    let mut times = StageTimes::default();
-    let mut per_frame = Vec::with_capacity(frames.len());
-    let mut unobserved = Vec::new();
-    let mut initialized = Vec::new();
-    let mut estimated = 0;
-    let mut evaluations = 0usize;
     let mut grays: Vec<GrayImage> = Vec::new();
     let mut masks: Vec<GrayImage> = Vec::new();
     for &number in frames {
+        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            state.interrupted = true;
+            break;
+        }
         let t0 = Instant::now();
         let frame: Frame = source.frame(number)?;
         let t1 = Instant::now();
@@ -231,54 +371,53 @@ pub fn run_tracker(
         let t2 = Instant::now();
         let result = tracker.step(&inputs)?;
         let t3 = Instant::now();
+        let times = &mut state.times;
         times.decode_s += (t1 - t0).as_secs_f64();
         times.preprocess_s += (t2 - t1).as_secs_f64();
         times.track_s += (t3 - t2).as_secs_f64();
-        evaluations += result.likelihood_evaluations;
+        times.tracker.observe_s += result.times.observe_s;
+        times.tracker.exemplar_s += result.times.exemplar_s;
+        times.tracker.particles_s += result.times.particles_s;
+        state.evaluations += result.likelihood_evaluations;
         if !result.observed {
-            unobserved.push(number);
+            state.unobserved.push(number);
         }
         if result.initialized {
-            initialized.push(number);
+            state.initialized.push(number);
         }
         let truth = if info.has_ground_truth {
             source.ground_truth(number)?
         } else {
             None
         };
-        let error = match (&result.joints_in_world, &truth) {
-            (Some(est), t) => {
-                estimated += 1;
-                Some(FrameError::new(number, est, t.as_ref(), &eval_cameras))
+        let error = match &result.joints_in_world {
+            Some(est) => {
+                state.estimated += 1;
+                FrameError::new(number, est, truth.as_ref(), &eval_cameras)
             }
-            (None, _) => Some(FrameError {
+            None => FrameError {
                 frame: number,
                 error_mm: None,
                 reprojection_px: Vec::new(),
-            }),
+            },
         };
-        sink.frame(
+        sink.frame(&FrameRecord {
             number,
-            &result,
-            error.as_ref().filter(|e| e.error_mm.is_some()),
-        )?;
-        if let Some(e) = error {
-            per_frame.push(e);
-        }
+            time_s: (number - info.frame_start) as f64 / info.fps,
+            result: &result,
+            error: Some(&error).filter(|e| e.error_mm.is_some()),
+            truth: truth.as_ref(),
+            frame: &frame,
+            cameras,
+            tracker,
+        })?;
+        state.per_frame.push(error);
+        state.done += 1;
     }
-    Ok(RunSummary {
-        frames: frames.len(),
-        estimated,
-        unobserved,
-        initialized,
-        error: ErrorSummary::from_frames(&per_frame),
-        per_frame,
-        times,
-        evaluations_per_frame: evaluations as f64 / frames.len() as f64,
-    })
+    Ok(())
 }
 
-fn tracker_model_ik(tracker: &Tracker, joints: &crate::Joints) -> Result<BodyState> {
+fn tracker_model_ik(tracker: &Tracker, joints: &Joints) -> Result<BodyState> {
     tracker
         .model()
         .inverse_kinematics(joints, &BodyState::zeros())

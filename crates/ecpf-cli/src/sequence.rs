@@ -46,6 +46,7 @@ use ecpf_core::{
 use image::{DynamicImage, GrayImage, ImageBuffer, ImageFormat, ImageReader, Pixel, Primitive};
 use serde::{Deserialize, Serialize};
 
+use crate::atomic::{check_target_dir, install_dir, temp_dir_for};
 use crate::error::{Result, SequenceError};
 use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View};
 
@@ -261,56 +262,66 @@ struct CameraFiles {
     masks: Option<FramePattern>,
 }
 
-/// A sequence folder opened for reading. Implements [`FrameSource`]; frames are read from disk
-/// on demand and nothing is cached.
+/// What [`Manifest::check`] derives from a manifest: everything [`Sequence::open`] needs that
+/// does not depend on the files on disk.
 #[derive(Debug)]
-pub struct Sequence {
-    dir: PathBuf,
-    manifest: Manifest,
-    info: SequenceInfo,
+struct CheckedManifest {
+    cameras: Vec<Camera>,
     files: Vec<CameraFiles>,
-    ground_truth: BTreeMap<i64, Joints>,
+    body: BodyShape,
+    initial_pose: Option<BodyState>,
+    has_masks: bool,
+    has_background: bool,
     warnings: Vec<String>,
 }
 
-impl Sequence {
-    /// Opens the sequence in folder `dir`: reads `sequence.json`, validates every field,
-    /// checks that the first (and last) frame of every camera exists with the right size, that
-    /// declared background frames and masks exist, and loads the ground truth. Errors name the
-    /// file and the field or line.
-    pub fn open(dir: &Path) -> Result<Sequence> {
-        let manifest_path = dir.join(MANIFEST_FILE);
-        let text = read_text(&manifest_path)?;
-        let manifest = parse_manifest(&manifest_path, &text)?;
+impl Manifest {
+    /// Parses the text of a `sequence.json`: JSON syntax errors with their line and column,
+    /// then the `format` version, then every field with its path (`cameras[1].fx`).
+    /// `path_for_errors` names the file in every error. Checks only the JSON's shape; see
+    /// [`Manifest::validate`] for the values. [`Sequence::open`] reads the manifest with this.
+    pub fn parse_json(text: &str, path_for_errors: &Path) -> Result<Manifest> {
+        parse_manifest(path_for_errors, text)
+    }
+
+    /// Checks every value that needs no file on disk, as [`Sequence::open`] does: `fps`,
+    /// `frame_count`, each camera's calibration and patterns, the body, `initial_pose`, and
+    /// that masks and backgrounds are given for every camera or none. Returns the warnings
+    /// (e.g. a rotation re-orthonormalised); errors name `path_for_errors` and the field.
+    pub fn validate(&self, path_for_errors: &Path) -> Result<Vec<String>> {
+        Ok(self.check(path_for_errors)?.warnings)
+    }
+
+    fn check(&self, manifest_path: &Path) -> Result<CheckedManifest> {
         let mut warnings = Vec::new();
         let invalid = |location: String, message: String| SequenceError::Invalid {
-            path: manifest_path.clone(),
+            path: manifest_path.to_path_buf(),
             location,
             message,
         };
 
-        if !(manifest.fps.is_finite() && manifest.fps > 0.0) {
+        if !(self.fps.is_finite() && self.fps > 0.0) {
             return Err(invalid(
                 "fps".into(),
-                format!("must be a finite number > 0 Hz, got {}", manifest.fps),
+                format!("must be a finite number > 0 Hz, got {}", self.fps),
             ));
         }
-        if manifest.frame_count == Some(0) {
+        if self.frame_count == Some(0) {
             return Err(invalid(
                 "frame_count".into(),
                 "must be at least 1 (or omitted, to count the frames on disk)".into(),
             ));
         }
-        if manifest.cameras.is_empty() {
+        if self.cameras.is_empty() {
             return Err(invalid(
                 "cameras".into(),
                 "must list at least one camera".into(),
             ));
         }
 
-        let mut cameras = Vec::with_capacity(manifest.cameras.len());
-        let mut files = Vec::with_capacity(manifest.cameras.len());
-        for (i, c) in manifest.cameras.iter().enumerate() {
+        let mut cameras = Vec::with_capacity(self.cameras.len());
+        let mut files = Vec::with_capacity(self.cameras.len());
+        for (i, c) in self.cameras.iter().enumerate() {
             let camera = Camera::new(
                 c.name.clone(),
                 c.width,
@@ -326,7 +337,7 @@ impl Sequence {
                 c.translation,
             )
             .map_err(|source| SequenceError::Core {
-                path: manifest_path.clone(),
+                path: manifest_path.to_path_buf(),
                 location: format!("cameras[{i}].{}", core_field(&source)),
                 source,
             })?;
@@ -357,14 +368,14 @@ impl Sequence {
             });
         }
 
-        let body = manifest.body.unwrap_or_default();
+        let body = self.body.unwrap_or_default();
         body.validate().map_err(|source| SequenceError::Core {
-            path: manifest_path.clone(),
+            path: manifest_path.to_path_buf(),
             location: core_field(&source),
             source,
         })?;
 
-        let initial_pose = match &manifest.initial_pose {
+        let initial_pose = match &self.initial_pose {
             None => None,
             Some(values) => {
                 if values.len() != STATE_DIM {
@@ -403,13 +414,61 @@ impl Sequence {
                     "either every camera has `background` or none has".into(),
                 ));
             }
-            if f.background.is_none() && manifest.cameras[i].background_count.is_some() {
+            if f.background.is_none() && self.cameras[i].background_count.is_some() {
                 return Err(invalid(
                     format!("cameras[{i}].background_count"),
                     "is given without `background`".into(),
                 ));
             }
         }
+
+        Ok(CheckedManifest {
+            cameras,
+            files,
+            body,
+            initial_pose,
+            has_masks,
+            has_background,
+            warnings,
+        })
+    }
+}
+
+/// A sequence folder opened for reading. Implements [`FrameSource`]; frames are read from disk
+/// on demand and nothing is cached.
+#[derive(Debug)]
+pub struct Sequence {
+    dir: PathBuf,
+    manifest: Manifest,
+    info: SequenceInfo,
+    files: Vec<CameraFiles>,
+    ground_truth: BTreeMap<i64, Joints>,
+    warnings: Vec<String>,
+}
+
+impl Sequence {
+    /// Opens the sequence in folder `dir`: reads `sequence.json`, validates every field,
+    /// checks that the first (and last) frame of every camera exists with the right size, that
+    /// declared background frames and masks exist, and loads the ground truth. Errors name the
+    /// file and the field or line.
+    pub fn open(dir: &Path) -> Result<Sequence> {
+        let manifest_path = dir.join(MANIFEST_FILE);
+        let text = read_text(&manifest_path)?;
+        let manifest = Manifest::parse_json(&text, &manifest_path)?;
+        let CheckedManifest {
+            cameras,
+            files,
+            body,
+            initial_pose,
+            has_masks,
+            has_background,
+            warnings,
+        } = manifest.check(&manifest_path)?;
+        let invalid = |location: String, message: String| SequenceError::Invalid {
+            path: manifest_path.clone(),
+            location,
+            message,
+        };
 
         // Frames: the first (and last) must exist for every camera.
         let frame_start = manifest.frame_start;
@@ -1014,12 +1073,16 @@ fn image_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
     }
 }
 
-fn reader(path: &Path) -> Result<ImageReader<io::Cursor<Vec<u8>>>> {
+/// The bytes of an image file the manifest names (a non-empty regular file).
+fn read_image_file(path: &Path) -> Result<Vec<u8>> {
     file_exists(path)?;
-    let bytes = fs::read(path).map_err(|source| SequenceError::Io {
+    fs::read(path).map_err(|source| SequenceError::Io {
         path: path.to_path_buf(),
         source,
-    })?;
+    })
+}
+
+fn reader<'a>(bytes: &'a [u8], path: &Path) -> Result<ImageReader<io::Cursor<&'a [u8]>>> {
     let reader = ImageReader::new(io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|source| SequenceError::Io {
@@ -1037,18 +1100,95 @@ fn reader(path: &Path) -> Result<ImageReader<io::Cursor<Vec<u8>>>> {
 
 /// Reads only the header of an image: its size.
 fn probe(path: &Path) -> Result<(u32, u32)> {
-    reader(path)?
-        .into_dimensions()
-        .map_err(|e| image_error(path, e))
+    probe_image(&read_image_file(path)?, path)
 }
 
-fn decode(path: &Path) -> Result<DynamicImage> {
-    reader(path)?.decode().map_err(|e| image_error(path, e))
+/// The size (width, height, px) of a PNG or JPEG image from its header alone, as
+/// [`Sequence::open`] checks the first frame of each camera. `path_for_errors` names the file
+/// in every error.
+pub fn probe_image(bytes: &[u8], path_for_errors: &Path) -> Result<(u32, u32)> {
+    reader(bytes, path_for_errors)?
+        .into_dimensions()
+        .map_err(|e| image_error(path_for_errors, e))
+}
+
+fn decode(bytes: &[u8], path: &Path) -> Result<DynamicImage> {
+    let reader = reader(bytes, path)?;
+    if reader.format() == Some(ImageFormat::Jpeg) {
+        // The JPEG decoder fills a truncated file's missing rows with gray instead of failing.
+        check_jpeg_complete(bytes).map_err(|m| image_error(path, m))?;
+    }
+    reader.decode().map_err(|e| image_error(path, e))
+}
+
+/// Walks the marker segments of a JPEG file (skipping each segment by its length, and the
+/// entropy-coded data after each start-of-scan) and checks that the file reaches its
+/// end-of-image marker. Bytes after that marker are allowed.
+fn check_jpeg_complete(bytes: &[u8]) -> std::result::Result<(), String> {
+    let truncated = |at: usize| {
+        format!("the JPEG data ends at byte {at} before its end-of-image marker (truncated file?)")
+    };
+    let len = bytes.len();
+    let mut i = 2; // after the start-of-image marker, which the format guess has checked
+    loop {
+        // The next marker: 0xFF (any number of fill bytes) and a code.
+        while i < len && bytes[i] != 0xFF {
+            i += 1;
+        }
+        while i < len && bytes[i] == 0xFF {
+            i += 1;
+        }
+        let Some(&code) = bytes.get(i) else {
+            return Err(truncated(len));
+        };
+        i += 1;
+        match code {
+            0xD9 => return Ok(()),
+            // Standalone markers: start of image, TEM, restart markers.
+            0xD8 | 0x01 | 0xD0..=0xD7 => continue,
+            _ => {}
+        }
+        let Some(length) = bytes.get(i..i + 2) else {
+            return Err(truncated(len));
+        };
+        let length = usize::from(u16::from_be_bytes([length[0], length[1]]));
+        if length < 2 {
+            return Err(format!(
+                "the JPEG segment at byte {} has an impossible length {length}",
+                i - 2
+            ));
+        }
+        i += length;
+        if i > len {
+            return Err(truncated(len));
+        }
+        if code == 0xDA {
+            // Entropy-coded data: 0xFF is followed by a stuffed 0x00, a restart marker, or
+            // starts the next marker.
+            loop {
+                match (bytes.get(i), bytes.get(i + 1)) {
+                    (None, _) | (Some(0xFF), None) => return Err(truncated(len)),
+                    (Some(0xFF), Some(0x00 | 0xD0..=0xD7)) => i += 2,
+                    (Some(0xFF), Some(_)) => break,
+                    (Some(_), _) => i += 1,
+                }
+            }
+        }
+    }
 }
 
 /// Reads a frame as 8-bit gray or RGB (see the module documentation for the conversions).
 fn read_image(path: &Path) -> Result<DynamicImage> {
-    Ok(match decode(path)? {
+    decode_frame(&read_image_file(path)?, path)
+}
+
+/// Decodes a frame or background image (PNG or JPEG, recognised by content) as 8-bit gray or
+/// RGB, with the conversions of the [module documentation](self); this is what
+/// [`FrameSource::frame`] of a [`Sequence`] does with each file. `path_for_errors` names the
+/// file in every error.
+pub fn decode_frame(bytes: &[u8], path_for_errors: &Path) -> Result<DynamicImage> {
+    let path = path_for_errors;
+    Ok(match decode(bytes, path)? {
         img @ (DynamicImage::ImageLuma8(_) | DynamicImage::ImageRgb8(_)) => img,
         img @ (DynamicImage::ImageLumaA8(_)
         | DynamicImage::ImageLuma16(_)
@@ -1083,7 +1223,15 @@ where
 
 /// Reads a mask: 255 where any colour channel is above 0 at the file's bit depth, else 0.
 fn read_mask(path: &Path) -> Result<GrayImage> {
-    Ok(match decode(path)? {
+    decode_mask(&read_image_file(path)?, path)
+}
+
+/// Decodes a foreground mask (PNG or JPEG): 255 where any colour channel is above 0 at the
+/// file's own bit depth (alpha ignored), else 0; this is what [`FrameSource::frame`] of a
+/// [`Sequence`] does with each mask file. `path_for_errors` names the file in every error.
+pub fn decode_mask(bytes: &[u8], path_for_errors: &Path) -> Result<GrayImage> {
+    let path = path_for_errors;
+    Ok(match decode(bytes, path)? {
         DynamicImage::ImageLuma8(m) => threshold(&m, 1),
         DynamicImage::ImageLumaA8(m) => threshold(&m, 1),
         DynamicImage::ImageRgb8(m) => threshold(&m, 3),
@@ -1126,10 +1274,13 @@ fn check_size(path: &Path, camera: &Camera, index: usize, width: u32, height: u3
 /// Errors name the file and the line.
 pub fn read_ground_truth_csv(path: &Path) -> Result<BTreeMap<i64, Joints>> {
     let text = read_text(path)?;
-    parse_ground_truth(path, &text)
+    parse_ground_truth_csv(&text, path)
 }
 
-fn parse_ground_truth(path: &Path, text: &str) -> Result<BTreeMap<i64, Joints>> {
+/// Parses the text of a ground-truth CSV as [`read_ground_truth_csv`] does (which calls this);
+/// `path_for_errors` names the file in every error.
+pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTreeMap<i64, Joints>> {
+    let path = path_for_errors;
     let at = |line: usize, message: String| SequenceError::Invalid {
         path: path.to_path_buf(),
         location: format!("line {line}"),
@@ -1279,23 +1430,13 @@ pub fn write_sequence(
 ) -> Result<()> {
     let info = source.info().clone();
     check_selection(&info, frames)?;
-    check_target(dir, options.force)?;
-    let tmp = sibling(dir, "tmp")?;
-    if fs::symlink_metadata(&tmp).is_ok() {
-        fs::remove_dir_all(&tmp).map_err(|source| SequenceError::Io {
-            path: tmp.clone(),
-            source,
-        })?;
-    }
-    fs::create_dir_all(&tmp).map_err(|source| SequenceError::Io {
-        path: tmp.clone(),
-        source,
-    })?;
+    check_target_dir(dir, options.force)?;
+    let tmp = temp_dir_for(dir)?;
     if let Err(e) = write_into(source, &info, frames, &tmp) {
         let _ = fs::remove_dir_all(&tmp);
         return Err(e);
     }
-    if let Err(e) = install(&tmp, dir, options.force) {
+    if let Err(e) = install_dir(&tmp, dir, options.force) {
         let _ = fs::remove_dir_all(&tmp);
         return Err(e);
     }
@@ -1325,85 +1466,6 @@ fn check_selection(info: &SequenceInfo, frames: &[i64]) -> Result<()> {
             "strictly increasing frame numbers".into(),
         ));
     }
-    Ok(())
-}
-
-/// Refuses a target that exists and is not an empty folder (unless `force` and a folder).
-fn check_target(dir: &Path, force: bool) -> Result<()> {
-    match fs::symlink_metadata(dir) {
-        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
-        Err(source) => Err(SequenceError::Io {
-            path: dir.to_path_buf(),
-            source,
-        }),
-        Ok(meta) if !meta.is_dir() => Err(SequenceError::Io {
-            path: dir.to_path_buf(),
-            source: io::Error::new(
-                io::ErrorKind::AlreadyExists,
-                "exists and is not a folder; choose another output folder",
-            ),
-        }),
-        Ok(_) if force || is_empty_dir(dir)? => Ok(()),
-        Ok(_) => Err(SequenceError::Io {
-            path: dir.to_path_buf(),
-            source: io::Error::new(
-                io::ErrorKind::AlreadyExists,
-                "folder exists and is not empty; nothing was written (use --force to replace it)",
-            ),
-        }),
-    }
-}
-
-fn is_empty_dir(dir: &Path) -> Result<bool> {
-    let mut entries = fs::read_dir(dir).map_err(|source| SequenceError::Io {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    Ok(entries.next().is_none())
-}
-
-/// `DIR.<what>-<pid>` beside `dir`.
-fn sibling(dir: &Path, what: &str) -> Result<PathBuf> {
-    let name = dir.file_name().ok_or_else(|| SequenceError::Io {
-        path: dir.to_path_buf(),
-        source: io::Error::new(
-            io::ErrorKind::InvalidInput,
-            "the output folder needs a final name (not `.`, `..` or `/`)",
-        ),
-    })?;
-    let mut name = name.to_os_string();
-    name.push(format!(".{what}-{}", std::process::id()));
-    Ok(dir.with_file_name(name))
-}
-
-/// Moves the complete folder `tmp` to `dir`, replacing an old `dir` only when `force`.
-fn install(tmp: &Path, dir: &Path, force: bool) -> Result<()> {
-    let io_err = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| SequenceError::Io { path, source }
-    };
-    check_target(dir, force)?;
-    if fs::symlink_metadata(dir).is_err() {
-        return fs::rename(tmp, dir).map_err(io_err(dir));
-    }
-    if is_empty_dir(dir)? {
-        fs::remove_dir(dir).map_err(io_err(dir))?;
-        return fs::rename(tmp, dir).map_err(io_err(dir));
-    }
-    let old = sibling(dir, "old")?;
-    if fs::symlink_metadata(&old).is_ok() {
-        fs::remove_dir_all(&old).map_err(io_err(&old))?;
-    }
-    fs::rename(dir, &old).map_err(io_err(dir))?;
-    if let Err(source) = fs::rename(tmp, dir) {
-        let _ = fs::rename(&old, dir);
-        return Err(SequenceError::Io {
-            path: dir.to_path_buf(),
-            source,
-        });
-    }
-    // The new folder is in place; failing to delete the old copy loses nothing.
-    let _ = fs::remove_dir_all(&old);
     Ok(())
 }
 
@@ -1659,5 +1721,32 @@ mod tests {
         let at = text.find("\"q\"").unwrap() + 2;
         assert_eq!(json_path_at(text, at), "cameras[1].fx");
         assert_eq!(json_path_at(text, 2), "a");
+    }
+
+    #[test]
+    fn truncated_jpegs_are_refused() {
+        let image = image::RgbImage::from_fn(64, 48, |x, y| {
+            image::Rgb([(x * 4) as u8, (y * 5) as u8, ((x ^ y) * 3) as u8])
+        });
+        let mut bytes = io::Cursor::new(Vec::new());
+        image.write_to(&mut bytes, ImageFormat::Jpeg).unwrap();
+        let bytes = bytes.into_inner();
+        assert_eq!(check_jpeg_complete(&bytes), Ok(()));
+        let mut trailing = bytes.clone();
+        trailing.extend_from_slice(b"trailer");
+        assert_eq!(check_jpeg_complete(&trailing), Ok(()));
+        for keep in 3..bytes.len() - 1 {
+            let message = check_jpeg_complete(&bytes[..keep]).unwrap_err();
+            assert!(message.contains("truncated"), "{keep}: {message}");
+        }
+        let path = Path::new("cam1/000003.jpg");
+        let half = decode(&bytes[..bytes.len() / 2], path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            half.contains("cam1/000003.jpg") && half.contains("truncated"),
+            "{half}"
+        );
+        assert!(decode(&bytes, path).is_ok());
     }
 }

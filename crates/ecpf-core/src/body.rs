@@ -129,6 +129,50 @@ pub const DOF_NAMES: [&str; STATE_DIM] = [
     "r_knee_flex",
 ];
 
+/// Serde for a [`BodyState`] as a map from each [`DOF_NAMES`] entry to its value, for
+/// configuration files (`#[serde(with = "ecpf_core::body::state_by_name")]`). Reading
+/// requires all 25 names once each and refuses any other key, naming it.
+pub mod state_by_name {
+    use std::collections::BTreeMap;
+
+    use serde::de::Error as _;
+    use serde::ser::SerializeMap as _;
+    use serde::{Deserializer, Serializer};
+
+    use super::{BodyState, DOF_NAMES};
+    use crate::math::Real;
+
+    /// Writes the state as `name = value` pairs in state order.
+    pub fn serialize<S: Serializer>(state: &BodyState, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut map = serializer.serialize_map(Some(DOF_NAMES.len()))?;
+        for (name, value) in DOF_NAMES.iter().zip(state.iter()) {
+            map.serialize_entry(name, value)?;
+        }
+        map.end()
+    }
+
+    /// Reads a state written by [`serialize`].
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<BodyState, D::Error> {
+        let map: BTreeMap<String, Real> = serde::Deserialize::deserialize(deserializer)?;
+        let mut state = BodyState::zeros();
+        for (key, value) in &map {
+            let Some(i) = DOF_NAMES.iter().position(|n| n == key) else {
+                return Err(D::Error::custom(format!(
+                    "unknown degree of freedom `{key}` (expected one of {})",
+                    DOF_NAMES.join(", ")
+                )));
+            };
+            state[i] = *value;
+        }
+        if let Some(missing) = DOF_NAMES.iter().find(|n| !map.contains_key(**n)) {
+            return Err(D::Error::custom(format!(
+                "missing degree of freedom `{missing}` (all 25 are required)"
+            )));
+        }
+        Ok(state)
+    }
+}
+
 /// The 15 joints, in the HumanEva order of the sequence format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -67,7 +67,8 @@ const MAP_DONE: u8 = 3;
 /// Thresholds are in units of the 3x3 Sobel gradient magnitude computed on 0..255 intensities
 /// (kernel `[-1 0 1] x [1 2 1]`, so a vertical step of height `h` gives `|gx| = 4h`), exactly as
 /// `cv2.Canny(img, low, high, apertureSize=3, L2gradient=l2)` interprets them.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct CannyParams {
     /// Hysteresis low threshold (Sobel magnitude): pixels with magnitude `> floor(low)` join an
     /// edge that holds a strong pixel. Must satisfy `0 <= low <= high`.
@@ -120,7 +121,8 @@ impl CannyParams {
 }
 
 /// Parameters of [`edge_map_into`] (the paper's edge observation `p_e`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct EdgeMapParams {
     /// Gradient-magnitude threshold, in 3x3 Sobel units on 0..255 intensities (as
     /// [`CannyParams::low`]): mask pixels have `sqrt(gx²+gy²) > threshold`. Default `64`.

@@ -22,7 +22,8 @@ use crate::shape_context::{
 use crate::tps::ThinPlateSpline;
 
 /// Settings of the shape features of a frame (and of every exemplar, which must use the same).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FeatureParams {
     /// The edge detector.
     pub canny: CannyParams,
@@ -140,7 +141,8 @@ pub fn shape_features_into(
 }
 
 /// Settings of the exemplar matching.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct MatchParams {
     /// Number of exemplars kept by the representative-shape-context pruning for full matching.
     pub shortlist: usize,

@@ -39,4 +39,4 @@ pub use raster::{
 };
 pub use shape_context::*;
 pub use tps::ThinPlateSpline;
-pub use tracker::{FilterKind, FrameResult, Tracker, TrackerConfig, ViewInput};
+pub use tracker::{FilterKind, FrameResult, StepTimes, Tracker, TrackerConfig, ViewInput};

@@ -22,7 +22,8 @@ use crate::error::{Result, VisionError};
 use crate::raster::{Cylinder, body_cylinders, contour_lines};
 
 /// Settings of the §4.3 likelihood.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LikelihoodParams {
     /// Spacing of edge samples along each contour, px (bodytrack: 5).
     pub edge_step_px: Real,

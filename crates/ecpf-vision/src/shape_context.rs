@@ -373,7 +373,8 @@ fn update_and_argmax(xs: &[f32], ys: &[f32], min_d2: &mut [f32], px: f32, py: f3
 /// edges 0.125, 0.25, 0.5, 1, 2. Points at distance ≥ `r_outer` (or at distance 0) fall in no
 /// bin. Angular bin `a` covers image-frame directions `[a, a + 1) · 2π / angular_bins`,
 /// measured from +x towards +y (with y pointing down, that is clockwise on screen).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ShapeContextParams {
     /// Number of log-spaced radial bins (default 5), ≥ 1.
     pub radial_bins: usize,

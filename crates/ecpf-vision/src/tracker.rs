@@ -35,7 +35,8 @@ use crate::likelihood::{ImageLikelihood, LikelihoodParams, ViewObservation};
 use crate::pose::{PoseEstimate, PoseEstimator};
 
 /// Which filter runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum FilterKind {
     /// The exemplar-based conditional particle filter.
     Ecpf,
@@ -56,8 +57,12 @@ impl FilterKind {
     }
 }
 
-/// Every tuning parameter of a tracker.
-#[derive(Debug, Clone, PartialEq)]
+/// Every tuning parameter of a tracker. It reads from and writes to TOML (`ecpf config`,
+/// `ecpf run --config FILE`): every table and key is optional (defaults fill the rest), an
+/// unknown key is an error, and per-DOF vectors are tables keyed by the
+/// [`ecpf_core::DOF_NAMES`] that list all 25 values.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrackerConfig {
     /// The filter.
     pub filter: FilterKind,
@@ -67,10 +72,13 @@ pub struct TrackerConfig {
     pub annealing: AnnealingConfig,
     /// Per-DOF noise of the smooth model (the PF's random walk, the APF's base diffusion and
     /// EC-PF's noise when the exemplar match is not trusted), per frame.
+    #[serde(with = "ecpf_core::body::state_by_name")]
     pub sigma_smooth: StateVector<STATE_DIM>,
     /// Per-DOF noise of EC-PF around a trusted exemplar move, per frame.
+    #[serde(with = "ecpf_core::body::state_by_name")]
     pub sigma_exemplar: StateVector<STATE_DIM>,
     /// Per-DOF spread of the initial particle cloud.
+    #[serde(with = "ecpf_core::body::state_by_name")]
     pub sigma_init: StateVector<STATE_DIM>,
     /// The blend between the exemplar-driven and the smooth transition.
     pub blend: BlendConfig,
@@ -126,6 +134,73 @@ impl Default for TrackerConfig {
     }
 }
 
+impl TrackerConfig {
+    /// Checks every setting; an error names the setting as in the config file
+    /// (`likelihood.scale`, `sigma_smooth`).
+    pub fn validate(&self) -> Result<()> {
+        self.particles.validate()?;
+        self.annealing.validate()?;
+        self.blend.validate()?;
+        self.edge_map.validate()?;
+        self.likelihood.validate()?;
+        self.features.canny.validate()?;
+        self.features.shape_context.validate()?;
+        let invalid = |name: &'static str, value: String, expected: &'static str| {
+            Err(VisionError::InvalidParameter {
+                name,
+                value,
+                expected,
+            })
+        };
+        for (name, sigma) in [
+            ("sigma_smooth", &self.sigma_smooth),
+            ("sigma_exemplar", &self.sigma_exemplar),
+            ("sigma_init", &self.sigma_init),
+        ] {
+            if let Some((i, v)) = sigma
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !v.is_finite() || **v < 0.0)
+            {
+                return invalid(
+                    name,
+                    format!("{v} at {}", ecpf_core::DOF_NAMES[i]),
+                    "finite standard deviations >= 0 (m and rad per frame)",
+                );
+            }
+        }
+        if self.foreground_sample_step_px == 0 {
+            return invalid(
+                "foreground_sample_step_px",
+                "0".to_string(),
+                "a grid step of at least 1 px",
+            );
+        }
+        if self.features.sample_count < 3 {
+            return invalid(
+                "features.sample_count",
+                self.features.sample_count.to_string(),
+                "at least 3 sampled edge points",
+            );
+        }
+        if !self.lost_log_likelihood.is_finite() {
+            return invalid(
+                "lost_log_likelihood",
+                self.lost_log_likelihood.to_string(),
+                "a finite mean log-likelihood",
+            );
+        }
+        if !(0.0..=1.0).contains(&self.translation_trust) {
+            return invalid(
+                "translation_trust",
+                self.translation_trust.to_string(),
+                "a share in [0, 1]",
+            );
+        }
+        Ok(())
+    }
+}
+
 /// One camera's picture of a frame, as the tracker takes it.
 #[derive(Debug, Clone, Copy)]
 pub struct ViewInput<'a> {
@@ -158,6 +233,19 @@ pub struct FrameResult {
     pub likelihood_evaluations: usize,
     /// Log of the mean likelihood of the predicted particles.
     pub log_mean_likelihood: Real,
+    /// Where the step's time went.
+    pub times: StepTimes,
+}
+
+/// Wall-clock time of one [`Tracker::step`] per stage, s.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct StepTimes {
+    /// The observations: edge maps and silhouette samples of every view.
+    pub observe_s: f64,
+    /// The exemplar estimate: features, pruning, matching, transfer, lifting and IK.
+    pub exemplar_s: f64,
+    /// The particles: transition, likelihoods, weights, resampling and the estimate.
+    pub particles_s: f64,
 }
 
 enum Filter {
@@ -199,10 +287,7 @@ impl Tracker {
         cameras: Vec<Camera>,
         exemplars: Option<ExemplarMatcher>,
     ) -> Result<Self> {
-        config.particles.validate()?;
-        config.annealing.validate()?;
-        config.blend.validate()?;
-        config.edge_map.validate()?;
+        config.validate()?;
         if config.filter == FilterKind::Ecpf && exemplars.is_none() {
             return Err(VisionError::Empty {
                 what: "exemplar set (EC-PF needs one)",
@@ -304,7 +389,9 @@ impl Tracker {
     /// Tracks one frame.
     pub fn step(&mut self, views: &[ViewInput<'_>]) -> Result<FrameResult> {
         self.frames += 1;
+        let t0 = std::time::Instant::now();
         self.observe(views)?;
+        let t1 = std::time::Instant::now();
         let camera0 = self.likelihood.cameras()[0].clone();
         let exemplar = match (&mut self.estimator, views.first()) {
             (Some(est), Some(v)) => {
@@ -312,6 +399,12 @@ impl Tracker {
                 est.estimate(v.gray, v.mask, &camera0, &self.previous, prior.as_ref())?
             }
             _ => None,
+        };
+        let t2 = std::time::Instant::now();
+        let mut times = StepTimes {
+            observe_s: (t1 - t0).as_secs_f64(),
+            exemplar_s: (t2 - t1).as_secs_f64(),
+            particles_s: 0.0,
         };
         let has_silhouette = views.first().is_some_and(|v| v.mask.is_some());
         let confidence = if has_silhouette {
@@ -341,6 +434,7 @@ impl Tracker {
                         initialized: false,
                         likelihood_evaluations: 0,
                         log_mean_likelihood: Real::NEG_INFINITY,
+                        times,
                     });
                 }
             }
@@ -392,6 +486,7 @@ impl Tracker {
         self.previous = estimate;
         let joints = self.model.forward_kinematics(&estimate).joints_in_world;
         let spread = self.joint_spread_mm(&joints);
+        times.particles_s = t2.elapsed().as_secs_f64();
         Ok(FrameResult {
             estimate: Some(estimate),
             joints_in_world: Some(joints),
@@ -402,6 +497,7 @@ impl Tracker {
             initialized,
             likelihood_evaluations: report.likelihood_evaluations,
             log_mean_likelihood: report.log_mean_likelihood,
+            times,
         })
     }
 

@@ -1,0 +1,443 @@
+//! What a run leaves for people: the summary with stable field names (`--json`,
+//! `summary.json`) and the results folder of `ecpf run --out DIR`.
+//!
+//! # The results folder
+//!
+//! | file | contents |
+//! | --- | --- |
+//! | `joints.csv` | `frame,time_s,joint,x_mm,y_mm,z_mm,std_mm`: each estimated joint in the world frame (mm, z up) and its posterior standard deviation over the particles (mm); frames without an estimate have no rows |
+//! | `pose.csv` | `frame,time_s` and the 25 state values named as in [`ecpf_core::DOF_NAMES`] (m and rad) |
+//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized`; empty cells where there is no ground truth or estimate |
+//! | `summary.json` | the [`RunReport`]: identical for identical inputs, seed and threads |
+//! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
+//! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
+//! | `error.png` | the per-frame error plot ([`crate::plot`]), when the take has ground truth |
+//! | `overlay/NNNNNN.png` | with `--overlay`: camera 0's frame with the estimate (green) and the truth (red) drawn on it |
+//!
+//! The folder is written under a temporary name beside `DIR` and renamed when complete, also
+//! after Ctrl-C (it then holds the frames done).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+
+use ecpf_core::{BodyModel, Camera, DOF_NAMES, Joint, Pt2, lift::BONES};
+use image::{Rgb, RgbImage};
+use serde::Serialize;
+
+use crate::atomic::{AtomicFile, check_target_dir, install_dir, temp_dir_for};
+use crate::bvh_writer::{bvh_hierarchy, bvh_motion_header, bvh_motion_line};
+use crate::error::{Result, SequenceError};
+use crate::plot::{Series, write_error_plot};
+use crate::run::{FrameRecord, FrameSink, RunSummary};
+use crate::source::{Joints, SequenceInfo};
+
+/// What was run, for the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunDescription {
+    /// `ecpf`, `pf` or `apf`.
+    pub filter: String,
+    /// The take's name.
+    pub sequence: String,
+    /// The cameras used, as indices into the take's cameras.
+    pub cameras: Vec<usize>,
+    /// Particles.
+    pub particles: usize,
+    /// Annealing layers (APF only; 1 otherwise).
+    pub layers: usize,
+    /// The filter's seed.
+    pub seed: u64,
+    /// `auto` or `gt`.
+    pub init: String,
+}
+
+/// The summary of a run, with the field names `--json` and `summary.json` promise. Nothing in
+/// it depends on timing, so identical runs give identical reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    /// What was run (its fields appear at the top level of the JSON).
+    #[serde(flatten)]
+    pub run: RunDescription,
+    /// Frames tracked.
+    pub frames: usize,
+    /// Frames with an estimate.
+    pub estimated_frames: usize,
+    /// Frames without ground truth (left out of the error figures).
+    pub skipped_frames: usize,
+    /// Mean 3D joint error, mm (`null` without ground truth).
+    pub mean_error_mm: Option<f64>,
+    /// Median error, mm.
+    pub median_error_mm: Option<f64>,
+    /// 90th percentile, mm.
+    pub p90_error_mm: Option<f64>,
+    /// Largest error, mm.
+    pub max_error_mm: Option<f64>,
+    /// Share of evaluated frames under 100 mm.
+    pub share_under_100mm: Option<f64>,
+    /// Frames without an observation the filter could use.
+    pub unobserved_frames: Vec<i64>,
+    /// Frames where the track was (re-)initialised.
+    pub initialized_frames: Vec<i64>,
+    /// Likelihood evaluations per frame.
+    pub likelihood_evaluations_per_frame: f64,
+    /// Whether the run was stopped early (Ctrl-C).
+    pub interrupted: bool,
+}
+
+impl RunReport {
+    /// The report of `summary` for the run `description`.
+    pub fn new(description: &RunDescription, summary: &RunSummary) -> Self {
+        let e = &summary.error;
+        Self {
+            run: description.clone(),
+            frames: summary.frames,
+            estimated_frames: summary.estimated,
+            skipped_frames: e.skipped,
+            mean_error_mm: e.mean_mm,
+            median_error_mm: e.median_mm,
+            p90_error_mm: e.p90_mm,
+            max_error_mm: e.max_mm,
+            share_under_100mm: e.share_under_100mm,
+            unobserved_frames: summary.unobserved.clone(),
+            initialized_frames: summary.initialized.clone(),
+            likelihood_evaluations_per_frame: summary.evaluations_per_frame,
+            interrupted: summary.interrupted,
+        }
+    }
+}
+
+/// Wall-clock figures of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timing {
+    /// Frames per second over the whole run (decoding included).
+    pub fps: f64,
+    /// Frames per second, frame decoding excluded.
+    pub fps_excluding_decode: f64,
+    /// Seconds per stage.
+    pub seconds: crate::run::StageTimes,
+    /// Wall-clock seconds of the run.
+    pub wall_s: f64,
+}
+
+impl Timing {
+    /// The timing of `summary` over `wall_s` seconds.
+    pub fn new(summary: &RunSummary, wall_s: f64) -> Self {
+        let t = &summary.times;
+        let frames = summary.frames as f64;
+        let without_decode = t.preprocess_s + t.track_s;
+        Self {
+            fps: frames / wall_s.max(1e-9),
+            fps_excluding_decode: frames / without_decode.max(1e-9),
+            seconds: *t,
+            wall_s,
+        }
+    }
+}
+
+/// The `--json` object: the report and the timing in one object.
+pub fn report_json(report: &RunReport, timing: &Timing) -> serde_json::Value {
+    let mut value = serde_json::to_value(report).unwrap_or_default();
+    if let (Some(map), Ok(serde_json::Value::Object(t))) =
+        (value.as_object_mut(), serde_json::to_value(timing))
+    {
+        map.extend(t);
+    }
+    value
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
+    move |source| SequenceError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A number for a CSV cell: shortest round-trip form, empty for `None`.
+fn cell(v: Option<f64>) -> String {
+    v.filter(|v| v.is_finite())
+        .map_or_else(String::new, |v| format!("{v}"))
+}
+
+/// The files written frame by frame.
+struct StreamedFiles {
+    joints: AtomicFile,
+    pose: AtomicFile,
+    errors: AtomicFile,
+    /// The BVH's motion lines, prefixed with the header at the end.
+    bvh_frames: AtomicFile,
+}
+
+/// Name of the BVH motion lines while the run goes.
+const BVH_FRAMES_FILE: &str = ".motion-frames.txt";
+
+/// The sink behind `--out DIR`: streams the CSV files and the BVH frames while the run goes,
+/// writes the summary, the BVH and the plot at [`FrameSink::finish`], then renames the folder
+/// into place.
+pub struct ResultsWriter {
+    dest: PathBuf,
+    tmp: PathBuf,
+    force: bool,
+    description: RunDescription,
+    model: BodyModel,
+    overlay_camera: Option<Camera>,
+    files: Option<StreamedFiles>,
+    bvh_count: usize,
+    frame_time_s: f64,
+    last_number: Option<i64>,
+    min_step: Option<i64>,
+    timing: Option<Timing>,
+    finished: bool,
+}
+
+impl ResultsWriter {
+    /// Starts the results folder `dest` (refused when it exists and is not empty, unless
+    /// `force`) for a run of `description` on `info` with `model`. With `overlay`, camera 0's
+    /// frames are drawn too.
+    pub fn create(
+        dest: &Path,
+        force: bool,
+        description: RunDescription,
+        info: &SequenceInfo,
+        model: BodyModel,
+        overlay: bool,
+    ) -> Result<Self> {
+        check_target_dir(dest, force)?;
+        let tmp = temp_dir_for(dest)?;
+        let open = |name: &str| AtomicFile::create(&tmp.join(name), true);
+        let mut joints = open("joints.csv")?;
+        joints.write_all(b"frame,time_s,joint,x_mm,y_mm,z_mm,std_mm\n")?;
+        let mut pose = open("pose.csv")?;
+        pose.write_all(format!("frame,time_s,{}\n", DOF_NAMES.join(",")).as_bytes())?;
+        let mut errors = open("errors.csv")?;
+        let camera_columns: Vec<String> = description
+            .cameras
+            .iter()
+            .map(|&c| format!("reprojection_px_{}", info.cameras[c].name()))
+            .collect();
+        errors.write_all(
+            format!(
+                "frame,time_s,error_mm,{},confidence,observed,initialized\n",
+                camera_columns.join(",")
+            )
+            .as_bytes(),
+        )?;
+        let bvh_frames = open(BVH_FRAMES_FILE)?;
+        let overlay_camera = description
+            .cameras
+            .first()
+            .filter(|_| overlay)
+            .map(|&c| info.cameras[c].clone());
+        if overlay_camera.is_some() {
+            std::fs::create_dir_all(tmp.join("overlay")).map_err(io(&tmp))?;
+        }
+        Ok(Self {
+            dest: dest.to_path_buf(),
+            tmp,
+            force,
+            description,
+            model,
+            overlay_camera,
+            files: Some(StreamedFiles {
+                joints,
+                pose,
+                errors,
+                bvh_frames,
+            }),
+            bvh_count: 0,
+            frame_time_s: 1.0 / info.fps,
+            last_number: None,
+            min_step: None,
+            timing: None,
+            finished: false,
+        })
+    }
+
+    /// Sets the timing written to `timing.json` at [`FrameSink::finish`].
+    pub fn set_timing(&mut self, timing: Timing) {
+        self.timing = Some(timing);
+    }
+
+    /// The folder the results end up in.
+    pub fn dest(&self) -> &Path {
+        &self.dest
+    }
+
+    fn write_overlay(&self, record: &FrameRecord<'_>, camera: &Camera) -> Result<()> {
+        let Some(&c) = record.cameras.first() else {
+            return Ok(());
+        };
+        let mut image = record.frame.views[c].image.to_rgb8();
+        if let Some(truth) = record.truth {
+            draw_skeleton(&mut image, camera, truth, Rgb([230, 40, 40]));
+        }
+        if let Some(est) = &record.result.joints_in_world {
+            draw_skeleton(&mut image, camera, est, Rgb([40, 220, 60]));
+        }
+        let path = self
+            .tmp
+            .join("overlay")
+            .join(format!("{:06}.png", record.number));
+        image.save(&path).map_err(|e| SequenceError::Image {
+            path,
+            message: format!("cannot write the overlay: {e}"),
+        })
+    }
+
+    fn finish_inner(&mut self, summary: &RunSummary) -> Result<()> {
+        let report = RunReport::new(&self.description, summary);
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
+        crate::atomic::write_file(&self.tmp.join("summary.json"), text.as_bytes())?;
+        if let Some(timing) = &self.timing {
+            let text = serde_json::to_string_pretty(timing).unwrap_or_default() + "\n";
+            crate::atomic::write_file(&self.tmp.join("timing.json"), text.as_bytes())?;
+        }
+        if let Some(files) = self.files.take() {
+            files.joints.commit()?;
+            files.pose.commit()?;
+            files.errors.commit()?;
+            files.bvh_frames.commit()?;
+        }
+        // motion.bvh: the hierarchy, the header now that the count is known, then the frames.
+        let frames_path = self.tmp.join(BVH_FRAMES_FILE);
+        let mut bvh = AtomicFile::create(&self.tmp.join("motion.bvh"), true)?;
+        bvh.write_all(bvh_hierarchy(&self.model).as_bytes())?;
+        let step = self.min_step.unwrap_or(1).max(1) as f64;
+        bvh.write_all(bvh_motion_header(self.bvh_count, step * self.frame_time_s).as_bytes())?;
+        let reader = BufReader::new(std::fs::File::open(&frames_path).map_err(io(&frames_path))?);
+        for line in reader.lines() {
+            let line = line.map_err(io(&frames_path))?;
+            bvh.write_all(line.as_bytes())?;
+            bvh.write_all(b"\n")?;
+        }
+        bvh.commit()?;
+        std::fs::remove_file(&frames_path).map_err(io(&frames_path))?;
+        if summary.error.evaluated > 0 {
+            let series = Series {
+                label: self.description.filter.clone(),
+                points: summary
+                    .per_frame
+                    .iter()
+                    .map(|f| (f.frame, f.error_mm))
+                    .collect(),
+            };
+            write_error_plot(
+                &self.tmp.join("error.png"),
+                &format!(
+                    "{} on {}: mean joint error per frame",
+                    self.description.filter, self.description.sequence
+                ),
+                &[series],
+            )?;
+        }
+        install_dir(&self.tmp, &self.dest, self.force)
+    }
+}
+
+impl FrameSink for ResultsWriter {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> Result<()> {
+        let Some(files) = self.files.as_mut() else {
+            return Err(SequenceError::Io {
+                path: self.dest.clone(),
+                source: std::io::Error::other("the results were already finished"),
+            });
+        };
+        let r = record.result;
+        let n = record.number;
+        let t = record.time_s;
+        if let Some(last) = self.last_number {
+            let step = n - last;
+            self.min_step = Some(self.min_step.map_or(step, |s| s.min(step)));
+        }
+        self.last_number = Some(n);
+        if let Some(joints) = &r.joints_in_world {
+            let mut text = String::with_capacity(15 * 64);
+            for joint in Joint::ALL {
+                let p = joints[joint.index()] * 1000.0;
+                let std = r.joint_std_mm.map(|s| s[joint.index()]);
+                text.push_str(&format!(
+                    "{n},{t},{},{},{},{},{}\n",
+                    joint.name(),
+                    p.x,
+                    p.y,
+                    p.z,
+                    cell(std)
+                ));
+            }
+            files.joints.write_all(text.as_bytes())?;
+        }
+        if let Some(state) = &r.estimate {
+            let values: Vec<String> = state.iter().map(|v| format!("{v}")).collect();
+            files
+                .pose
+                .write_all(format!("{n},{t},{}\n", values.join(",")).as_bytes())?;
+            let line = bvh_motion_line(&self.model, state);
+            files.bvh_frames.write_all(line.as_bytes())?;
+            files.bvh_frames.write_all(b"\n")?;
+            self.bvh_count += 1;
+        }
+        let error = record.error;
+        let reprojection: Vec<String> = (0..self.description.cameras.len())
+            .map(|k| cell(error.and_then(|e| e.reprojection_px.get(k).copied().flatten())))
+            .collect();
+        files.errors.write_all(
+            format!(
+                "{n},{t},{},{},{},{},{}\n",
+                cell(error.and_then(|e| e.error_mm)),
+                reprojection.join(","),
+                r.confidence,
+                u8::from(r.observed),
+                u8::from(r.initialized)
+            )
+            .as_bytes(),
+        )?;
+        if let Some(camera) = self.overlay_camera.clone() {
+            self.write_overlay(record, &camera)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &RunSummary) -> Result<()> {
+        if self.finished {
+            return Ok(());
+        }
+        self.finished = true;
+        let result = self.finish_inner(summary);
+        if result.is_err() {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+        result
+    }
+}
+
+impl Drop for ResultsWriter {
+    fn drop(&mut self) {
+        // A writer dropped before it finished leaves nothing behind.
+        if !self.finished {
+            let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+/// Projects `joints` with `camera` and draws the bones of [`BONES`] in `colour`.
+pub fn draw_skeleton(image: &mut RgbImage, camera: &Camera, joints: &Joints, colour: Rgb<u8>) {
+    let pixels: Vec<Option<Pt2>> = joints.iter().map(|p| camera.project(p)).collect();
+    for (a, b) in BONES {
+        if let (Some(pa), Some(pb)) = (pixels[a.index()], pixels[b.index()]) {
+            for d in [-1.0f32, 0.0, 1.0] {
+                imageproc::drawing::draw_line_segment_mut(
+                    image,
+                    (pa.x as f32 + d, pa.y as f32),
+                    (pb.x as f32 + d, pb.y as f32),
+                    colour,
+                );
+            }
+        }
+    }
+    for p in pixels.iter().flatten() {
+        imageproc::drawing::draw_filled_circle_mut(
+            image,
+            (p.x.round() as i32, p.y.round() as i32),
+            3,
+            colour,
+        );
+    }
+}

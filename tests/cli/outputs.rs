@@ -1,0 +1,454 @@
+//! `ecpf run --out/--mcap/--rrd/--json`, `ecpf config` and `ecpf compare`, through the binary.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use ecpf_cli::bvh::Bvh;
+use ecpf_cli::config::ConfigFile;
+use ecpf_core::{Joint, Pt3};
+
+fn ecpf() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ecpf"))
+}
+
+fn run_ok(args: &[&str]) -> Output {
+    let out = ecpf().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "ecpf {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// A short PF run started from the ground truth: no exemplar set is needed.
+const SHORT_RUN: [&str; 12] = [
+    "run",
+    "--seq",
+    "walk",
+    "--frames",
+    "1..12",
+    "--filter",
+    "pf",
+    "--init",
+    "gt",
+    "--particles",
+    "60",
+    "--quiet",
+];
+
+fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn run_writes_every_output_and_they_read_back() {
+    let scratch = crate::Scratch::new("all");
+    let dir = scratch.path().to_path_buf();
+    let out = dir.join("results");
+    let mcap = dir.join("run.mcap");
+    let rrd = dir.join("run.rrd");
+    let mut args: Vec<&str> = SHORT_RUN.to_vec();
+    let (out_s, mcap_s, rrd_s) = (
+        out.to_str().unwrap(),
+        mcap.to_str().unwrap(),
+        rrd.to_str().unwrap(),
+    );
+    args.extend([
+        "--out",
+        out_s,
+        "--overlay",
+        "--mcap",
+        mcap_s,
+        "--rrd",
+        rrd_s,
+        "--json",
+    ]);
+    let output = run_ok(&args);
+
+    // --json: one object with the promised fields.
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    for field in [
+        "filter",
+        "frames",
+        "mean_error_mm",
+        "median_error_mm",
+        "max_error_mm",
+        "fps",
+        "fps_excluding_decode",
+        "seconds",
+        "likelihood_evaluations_per_frame",
+    ] {
+        assert!(json.get(field).is_some(), "--json lacks `{field}`: {json}");
+    }
+    assert_eq!(json["filter"], "pf");
+    assert_eq!(json["frames"], 12);
+    let mean = json["mean_error_mm"].as_f64().unwrap();
+    assert!(mean > 0.0 && mean < 300.0, "mean error {mean} mm");
+
+    // joints.csv: 15 rows per frame, world mm, a finite posterior std.
+    let (header, rows) = csv_rows(&out.join("joints.csv"));
+    assert_eq!(
+        header,
+        ["frame", "time_s", "joint", "x_mm", "y_mm", "z_mm", "std_mm"]
+    );
+    assert_eq!(rows.len(), 12 * 15);
+    for row in &rows {
+        assert!(Joint::from_name(&row[2]).is_some(), "joint {}", row[2]);
+        let std: f64 = row[6].parse().unwrap();
+        assert!(std.is_finite() && std >= 0.0);
+    }
+    // pose.csv: frame, time and the 25 named state values.
+    let (header, rows) = csv_rows(&out.join("pose.csv"));
+    assert_eq!(header.len(), 27);
+    assert_eq!(&header[2..], &ecpf_core::DOF_NAMES);
+    assert_eq!(rows.len(), 12);
+    // errors.csv agrees with the summary.
+    let (header, rows) = csv_rows(&out.join("errors.csv"));
+    assert_eq!(header[2], "error_mm");
+    let errors: Vec<f64> = rows.iter().map(|r| r[2].parse().unwrap()).collect();
+    let mean_csv = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!((mean_csv - mean).abs() < 1e-6 * mean.max(1.0));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["frames"], 12);
+    assert_eq!(summary["interrupted"], false);
+    assert!(
+        summary.get("fps").is_none(),
+        "timings stay out of summary.json"
+    );
+    assert!(out.join("timing.json").is_file());
+    assert!(out.join("error.png").is_file());
+    let plot = image::open(out.join("error.png")).unwrap();
+    assert!(plot.width() >= 600);
+    assert_eq!(
+        std::fs::read_dir(out.join("overlay")).unwrap().count(),
+        12,
+        "one overlay frame per tracked frame"
+    );
+
+    // motion.bvh re-parses, and its joints are joints.csv's (Y-up cm against Z-up mm).
+    let bvh = Bvh::load(&out.join("motion.bvh")).unwrap();
+    assert_eq!(bvh.frame_count(), 12);
+    let (_, joint_rows) = csv_rows(&out.join("joints.csv"));
+    let mut points = Vec::new();
+    for frame in [0usize, 11] {
+        assert!(bvh.global_positions(frame, &mut points));
+        for joint in [
+            Joint::Pelvis,
+            Joint::LKnee,
+            Joint::RElbow,
+            Joint::Head,
+            Joint::LAnkle,
+            Joint::RWrist,
+        ] {
+            let point = match joint {
+                Joint::Head => bvh.end_site_point(bvh.joint_index("neck").unwrap()),
+                Joint::LAnkle => bvh.end_site_point(bvh.joint_index("l_knee").unwrap()),
+                Joint::RWrist => bvh.end_site_point(bvh.joint_index("r_elbow").unwrap()),
+                j => bvh.joint_index(j.name()),
+            }
+            .unwrap();
+            let p_cm = points[point];
+            // BVH (x, y, z) = world (x, z, −y), in cm.
+            let from_bvh = Pt3::new(p_cm.x * 10.0, -p_cm.z * 10.0, p_cm.y * 10.0);
+            let row = &joint_rows[frame * 15 + joint.index()];
+            let from_csv = Pt3::new(
+                row[3].parse().unwrap(),
+                row[4].parse().unwrap(),
+                row[5].parse().unwrap(),
+            );
+            assert!(
+                (from_bvh - from_csv).norm() < 0.5,
+                "{joint:?} at frame {frame}: BVH {from_bvh} mm, CSV {from_csv} mm"
+            );
+        }
+    }
+
+    // The MCAP file reads back with the official reader: every channel, one message per
+    // frame each.
+    let bytes = std::fs::read(&mcap).unwrap();
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        let schema = message.channel.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(message.channel.message_encoding, "json");
+        let value: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+        if message.channel.topic.ends_with("/image") {
+            assert_eq!(schema.name, "foxglove.CompressedImage");
+            assert_eq!(value["format"], "jpeg");
+        }
+        *counts.entry(message.channel.topic.clone()).or_default() += 1;
+    }
+    let expected: std::collections::BTreeMap<String, usize> = [
+        ("/camera/cam1/image", 12),
+        ("/ecpf/error", 12),
+        ("/ecpf/estimate", 12),
+        ("/ecpf/ground_truth", 12),
+    ]
+    .into_iter()
+    .map(|(t, n)| (t.to_string(), n))
+    .collect();
+    assert_eq!(counts, expected);
+    assert!(mcap::read::Summary::read(&bytes).unwrap().is_some());
+
+    // The Rerun recording exists and is not empty.
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    // Nothing temporary is left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn outputs_are_never_overwritten_without_force() {
+    let scratch = crate::Scratch::new("force");
+    let dir = scratch.path().to_path_buf();
+    let out = dir.join("results");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("mine.txt"), "keep me").unwrap();
+    let mut args: Vec<&str> = SHORT_RUN.to_vec();
+    args.extend(["--out", out.to_str().unwrap()]);
+    let refused = ecpf().args(&args).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("--force"), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("mine.txt")).unwrap(),
+        "keep me"
+    );
+    let file = dir.join("run.mcap");
+    std::fs::write(&file, "old").unwrap();
+    let mut args: Vec<&str> = SHORT_RUN.to_vec();
+    args.extend(["--mcap", file.to_str().unwrap()]);
+    assert_eq!(ecpf().args(&args).output().unwrap().status.code(), Some(2));
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "old");
+    args.push("--force");
+    run_ok(&args);
+    assert!(std::fs::read(&file).unwrap().starts_with(b"\x89MCAP0\r\n"));
+}
+
+#[test]
+fn identical_runs_give_identical_results() {
+    let scratch = crate::Scratch::new("determinism");
+    let dir = scratch.path().to_path_buf();
+    let mut texts = Vec::new();
+    for (k, threads) in ["1", "2", "2"].iter().enumerate() {
+        let out = dir.join(format!("r{k}"));
+        let mut args: Vec<&str> = SHORT_RUN.to_vec();
+        args.extend(["--threads", threads, "--out", out.to_str().unwrap()]);
+        run_ok(&args);
+        texts.push((
+            std::fs::read(out.join("joints.csv")).unwrap(),
+            std::fs::read(out.join("summary.json")).unwrap(),
+        ));
+    }
+    assert!(texts.windows(2).all(|w| w[0] == w[1]));
+}
+
+#[test]
+fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
+    let out = run_ok(&["config"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let parsed = ConfigFile::parse(&text, Path::new("defaults.toml")).unwrap();
+    assert_eq!(parsed, ConfigFile::default());
+
+    let scratch = crate::Scratch::new("config");
+    let dir = scratch.path().to_path_buf();
+    let cases = [
+        ("unknown.toml", "[tracker]\nparticle = 3\n", "particle"),
+        (
+            "range.toml",
+            "[tracker.likelihood]\nscale = -1.0\n",
+            "scale",
+        ),
+        (
+            "trust.toml",
+            "[tracker]\ntranslation_trust = 2.0\n",
+            "translation_trust",
+        ),
+        ("syntax.toml", "[tracker\n", "line 1"),
+        (
+            "dof.toml",
+            "[tracker.sigma_smooth]\nroot_q = 0.1\n",
+            "root_q",
+        ),
+    ];
+    for (name, body, needle) in cases {
+        let path = dir.join(name);
+        std::fs::write(&path, body).unwrap();
+        let mut args: Vec<&str> = SHORT_RUN.to_vec();
+        args.extend(["--config", path.to_str().unwrap()]);
+        let out = ecpf().args(&args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(
+            stderr.contains(name) && stderr.contains(needle),
+            "{name}: {stderr}"
+        );
+    }
+    // A partial file changes only what it names.
+    let path = dir.join("partial.toml");
+    std::fs::write(&path, "[tracker.particles]\nparticles = 40\n").unwrap();
+    let parsed = ConfigFile::load(&path).unwrap();
+    assert_eq!(parsed.tracker.particles.particles, 40);
+    assert_eq!(
+        parsed.tracker.likelihood,
+        ConfigFile::default().tracker.likelihood
+    );
+}
+
+#[test]
+fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
+    let scratch = crate::Scratch::new("folder");
+    let dir = scratch.path().to_path_buf();
+    let take = dir.join("take");
+    run_ok(&[
+        "synth",
+        "--seq",
+        "walk",
+        "--frames",
+        "1..8",
+        "--out",
+        take.to_str().unwrap(),
+    ]);
+    let out = dir.join("results");
+    run_ok(&[
+        "run",
+        "--input",
+        take.to_str().unwrap(),
+        "--filter",
+        "apf",
+        "--particles",
+        "20",
+        "--layers",
+        "3",
+        "--cameras",
+        "all",
+        "--init",
+        "gt",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (header, rows) = csv_rows(&out.join("errors.csv"));
+    assert_eq!(
+        header,
+        [
+            "frame",
+            "time_s",
+            "error_mm",
+            "reprojection_px_cam1",
+            "reprojection_px_cam2",
+            "reprojection_px_cam3",
+            "reprojection_px_cam4",
+            "confidence",
+            "observed",
+            "initialized"
+        ]
+    );
+    assert_eq!(rows.len(), 8);
+    // A folder that cannot be created is reported at once, before any frame is tracked.
+    let missing = dir.join("no-such-parent").join("results");
+    let started = std::time::Instant::now();
+    let output = ecpf()
+        .args([
+            "run",
+            "--input",
+            take.to_str().unwrap(),
+            "--filter",
+            "pf",
+            "--init",
+            "gt",
+            "--quiet",
+            "--out",
+            missing.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no-such-parent"), "{stderr}");
+    assert!(output.stdout.is_empty(), "no frame was tracked");
+    assert!(started.elapsed().as_secs() < 30);
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_leave_complete_readable_outputs() {
+    for signal in ["INT", "TERM"] {
+        interrupted_run_leaves_complete_outputs(signal);
+    }
+}
+
+#[cfg(unix)]
+fn interrupted_run_leaves_complete_outputs(signal: &str) {
+    let scratch = crate::Scratch::new(&format!("sig{signal}"));
+    let dir = scratch.path().to_path_buf();
+    let out = dir.join("results");
+    let mcap = dir.join("run.mcap");
+    let rrd = dir.join("run.rrd");
+    let child = ecpf()
+        .args([
+            "run",
+            "--seq",
+            "walk",
+            "--filter",
+            "pf",
+            "--init",
+            "gt",
+            "--particles",
+            "300",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+            "--mcap",
+            mcap.to_str().unwrap(),
+            "--rrd",
+            rrd.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(4));
+    let killed = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["interrupted"], true);
+    let frames = summary["frames"].as_u64().unwrap() as usize;
+    assert!(frames > 0 && frames < 480, "{frames} frames done");
+    let (_, rows) = csv_rows(&out.join("joints.csv"));
+    assert_eq!(rows.len(), 15 * frames);
+    let bvh = Bvh::load(&out.join("motion.bvh")).unwrap();
+    assert_eq!(bvh.frame_count(), frames);
+    let bytes = std::fs::read(&mcap).unwrap();
+    let estimates = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/ecpf/estimate")
+        .count();
+    assert_eq!(estimates, frames);
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 0);
+}
