@@ -1,9 +1,12 @@
 //! Integration tests of the `ecpf_cli` library and the `ecpf` binary, one topic module each.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
+mod bad_input;
 mod bvh;
 mod exemplars;
+mod faults;
 mod frames;
+mod fuzz_corpus;
 mod gait;
 mod metrics;
 mod outputs;

@@ -23,8 +23,18 @@ pub const EXEMPLAR_MAGIC: &[u8; 8] = b"ECPFEXM\0";
 /// Version of the exemplar file format written by this crate.
 pub const EXEMPLAR_FORMAT_VERSION: u32 = 1;
 
-/// Largest number of points per exemplar accepted when reading.
-pub const MAX_EXEMPLAR_POINTS: usize = 100_000;
+/// Largest number of points per exemplar accepted when reading (a hundred times the
+/// 100 points exemplars are sampled with). The whole file is bounded too: loading computes
+/// shape contexts, whose time grows with the sum over the exemplars of points² and whose
+/// memory with the sum of points × bins, so a file asking for more than 2³⁰ point pairs or
+/// 2²⁵ histogram values (about 400 MB of descriptors) is refused before anything is computed.
+pub const MAX_EXEMPLAR_POINTS: usize = 10_000;
+
+/// Most point pairs (Σ points², the shape-context work) a file may ask for.
+const MAX_FILE_POINT_PAIRS: u64 = 1 << 30;
+
+/// Most histogram values (Σ points × bins, the shape-context memory) a file may ask for.
+const MAX_FILE_HISTOGRAM_VALUES: u64 = 1 << 25;
 
 /// How an exemplar was seen.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -175,7 +185,8 @@ impl ExemplarSet {
 
     /// Parses a set written by [`ExemplarSet::to_bytes`]. Errors say what is wrong and at which
     /// byte offset: a wrong magic word, another version, a truncated or corrupted file (bad
-    /// checksum), impossible counts, non-finite numbers.
+    /// checksum), impossible counts, non-finite numbers, and more points than the bounds of
+    /// [`MAX_EXEMPLAR_POINTS`] (whose load would take minutes or gigabytes).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
         let corrupt = |offset: usize, expected: &'static str| VisionError::Corrupt {
             what: "exemplar file",
@@ -232,10 +243,27 @@ impl ExemplarSet {
             return Err(corrupt(r.pos, "an exemplar count that fits the file"));
         }
         let mut exemplars = Vec::with_capacity(count as usize);
+        let bins = params.bins() as u64;
+        let (mut pairs, mut values) = (0u64, 0u64);
         for _ in 0..count {
             let n = r.u32()? as usize;
             if n > MAX_EXEMPLAR_POINTS || n.saturating_mul(16) > r.remaining() {
                 return Err(corrupt(r.pos, "a point count that fits the file"));
+            }
+            let n64 = n as u64;
+            pairs = pairs.saturating_add(n64 * n64);
+            values = values.saturating_add(n64.saturating_mul(bins));
+            if pairs > MAX_FILE_POINT_PAIRS || values > MAX_FILE_HISTOGRAM_VALUES {
+                return Err(VisionError::InvalidParameter {
+                    name: "exemplar file size",
+                    value: format!(
+                        "{} exemplars so far with Σ points² = {pairs} and Σ points × {bins} \
+                         bins = {values}",
+                        exemplars.len() + 1
+                    ),
+                    expected: "at most 2^30 point pairs and 2^25 histogram values in the \
+                               whole set (the shape contexts computed on load)",
+                });
             }
             let mut points = Vec::with_capacity(n);
             for _ in 0..n {
@@ -397,5 +425,90 @@ impl<'a> Reader<'a> {
     }
     fn f64(&mut self) -> Result<f64> {
         Ok(f64::from_le_bytes(self.array()?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    fn exemplar(n: usize) -> Exemplar {
+        Exemplar {
+            points: (0..n)
+                .map(|i| EdgePoint {
+                    x_px: (i % 97) as f32,
+                    y_px: (i / 97) as f32,
+                    tangent_x: 1.0,
+                    tangent_y: 0.0,
+                })
+                .collect(),
+            joints_px: [Pt2::origin(); JOINT_COUNT],
+            depth: [DepthOrder::ChildFarther; BONE_COUNT],
+            view: ExemplarView {
+                heading_rad: 0.0,
+                elevation_rad: 0.1,
+                distance_m: 5.0,
+                focal_px: 500.0,
+            },
+            pose: BodyState::zeros(),
+            pelvis_in_camera: [1.0, 0.0, 0.0, 0.0],
+            pelvis_ray_in_camera: [0.0, 0.0, 1.0],
+            source: "test".to_string(),
+        }
+    }
+
+    /// The bytes of a set without computing its shape contexts (as a hostile file would be).
+    fn file(params: ShapeContextParams, exemplars: Vec<Exemplar>) -> Vec<u8> {
+        let set = ExemplarSet {
+            params,
+            exemplars,
+            contexts: Vec::new(),
+        };
+        set.to_bytes()
+    }
+
+    #[test]
+    fn files_whose_shape_contexts_would_take_minutes_or_gigabytes_are_refused() {
+        let small = file(ShapeContextParams::default(), vec![exemplar(100)]);
+        assert_eq!(ExemplarSet::from_bytes(&small).unwrap().len(), 1);
+
+        let too_many_points = file(
+            ShapeContextParams::default(),
+            vec![exemplar(MAX_EXEMPLAR_POINTS + 1)],
+        );
+        assert!(matches!(
+            ExemplarSet::from_bytes(&too_many_points),
+            Err(VisionError::Corrupt { .. })
+        ));
+
+        // 8 200 points × 4 096 bins: 400 MB of descriptors from a 130 kB file.
+        let wide = ShapeContextParams {
+            radial_bins: 64,
+            angular_bins: 64,
+            ..ShapeContextParams::default()
+        };
+        let memory = file(wide, vec![exemplar(8_200)]);
+        assert!(matches!(
+            ExemplarSet::from_bytes(&memory),
+            Err(VisionError::InvalidParameter {
+                name: "exemplar file size",
+                ..
+            })
+        ));
+
+        // 11 × 10 000 points: 1.1·10⁹ point pairs from a 1.8 MB file.
+        let work = file(
+            ShapeContextParams::default(),
+            vec![exemplar(MAX_EXEMPLAR_POINTS); 11],
+        );
+        assert!(matches!(
+            ExemplarSet::from_bytes(&work),
+            Err(VisionError::InvalidParameter {
+                name: "exemplar file size",
+                ..
+            })
+        ));
     }
 }

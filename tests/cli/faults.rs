@@ -1,0 +1,235 @@
+//! Faults mid-run (issue 8): the person leaves the frame, the silhouette is empty, a frame is
+//! black or pure noise, every weight underflows. The tracker must never emit NaN, must say which
+//! frames it had no observation for, and must take the person up again when they return.
+
+use std::ops::RangeInclusive;
+
+use ecpf_cli::frames::FrameSelection;
+use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, RunSummary, run_tracker};
+use ecpf_cli::synth;
+use ecpf_cli::{Frame, FrameSource, Joints, SequenceInfo};
+use ecpf_core::BodyModel;
+use ecpf_vision::{ExemplarMatcher, FilterKind, MatchParams, Tracker, TrackerConfig};
+use image::{DynamicImage, GrayImage, RgbImage};
+use rand::{Rng, SeedableRng};
+
+/// What happens to the frames of a range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fault {
+    /// The person is gone: the empty scene, and an empty mask.
+    Absent,
+    /// The frame is black; the mask is empty.
+    Black,
+    /// The frame is uniform noise; the mask is noise too.
+    Noise,
+    /// The frame is intact but the silhouette is empty.
+    EmptyMask,
+}
+
+/// A take with a fault on some frames.
+struct Faulty<S> {
+    inner: S,
+    range: RangeInclusive<i64>,
+    fault: Fault,
+}
+
+impl<S: FrameSource> FrameSource for Faulty<S> {
+    fn info(&self) -> &SequenceInfo {
+        self.inner.info()
+    }
+
+    fn frame(&mut self, number: i64) -> ecpf_cli::Result<Frame> {
+        let mut frame = self.inner.frame(number)?;
+        if !self.range.contains(&number) {
+            return Ok(frame);
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(number as u64);
+        for (c, view) in frame.views.iter_mut().enumerate() {
+            let (w, h) = (view.image.width(), view.image.height());
+            match self.fault {
+                Fault::Absent => {
+                    view.image = self.inner.background(c, 0)?;
+                    view.mask = view.mask.as_ref().map(|_| GrayImage::new(w, h));
+                }
+                Fault::Black => {
+                    view.image = DynamicImage::ImageRgb8(RgbImage::new(w, h));
+                    view.mask = view.mask.as_ref().map(|_| GrayImage::new(w, h));
+                }
+                Fault::Noise => {
+                    view.image = DynamicImage::ImageRgb8(RgbImage::from_fn(w, h, |_, _| {
+                        image::Rgb([rng.random(), rng.random(), rng.random()])
+                    }));
+                    view.mask = view
+                        .mask
+                        .as_ref()
+                        .map(|_| GrayImage::from_fn(w, h, |_, _| image::Luma([rng.random()])));
+                }
+                Fault::EmptyMask => {
+                    view.mask = view.mask.as_ref().map(|_| GrayImage::new(w, h));
+                }
+            }
+        }
+        Ok(frame)
+    }
+
+    fn background(&mut self, camera: usize, index: usize) -> ecpf_cli::Result<DynamicImage> {
+        self.inner.background(camera, index)
+    }
+
+    fn ground_truth(&mut self, number: i64) -> ecpf_cli::Result<Option<Joints>> {
+        self.inner.ground_truth(number)
+    }
+}
+
+/// Checks every frame's output is finite and keeps the per-frame flags.
+#[derive(Default)]
+struct Checked {
+    frames: Vec<(i64, bool, bool)>,
+}
+
+impl FrameSink for Checked {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+        let r = record.result;
+        if let Some(state) = &r.estimate {
+            assert!(
+                state.iter().all(|v| v.is_finite()),
+                "frame {}: {state}",
+                record.number
+            );
+        }
+        if let Some(joints) = &r.joints_in_world {
+            assert!(joints.iter().all(|p| p.iter().all(|v| v.is_finite())));
+        }
+        if let Some(std) = &r.joint_std_mm {
+            assert!(std.iter().all(|v| v.is_finite() && *v >= 0.0));
+        }
+        assert!(r.confidence.is_finite());
+        if let Some(e) = record.error.and_then(|e| e.error_mm) {
+            assert!(e.is_finite());
+        }
+        self.frames.push((record.number, r.observed, r.initialized));
+        Ok(())
+    }
+
+    fn finish(&mut self, summary: &RunSummary) -> ecpf_cli::Result<()> {
+        assert!(summary.error.mean_mm.is_none_or(f64::is_finite));
+        Ok(())
+    }
+}
+
+const FAULT_FRAMES: RangeInclusive<i64> = 25..=34;
+
+fn run(fault: Option<Fault>, filter: FilterKind, config: TrackerConfig) -> (RunSummary, Checked) {
+    let take = synth::builtin("walk", 2).unwrap();
+    let info = take.info().clone();
+    let mut source = Faulty {
+        inner: take,
+        range: if fault.is_some() {
+            FAULT_FRAMES
+        } else {
+            RangeInclusive::new(1, 0)
+        },
+        fault: fault.unwrap_or(Fault::Absent),
+    };
+    let frames = FrameSelection {
+        frames: Some((1, 70)),
+        ..FrameSelection::default()
+    }
+    .apply(info.frame_start, info.frame_count)
+    .unwrap();
+    let matcher =
+        ExemplarMatcher::new(crate::track::small_exemplars(), MatchParams::default()).unwrap();
+    let config = TrackerConfig { filter, ..config };
+    let mut tracker = Tracker::new(
+        config,
+        BodyModel::new(info.body).unwrap(),
+        vec![info.cameras[0].clone()],
+        Some(matcher),
+    )
+    .unwrap();
+    let mut sink = Checked::default();
+    let summary = run_tracker(
+        &mut source,
+        &frames,
+        &[0],
+        &mut tracker,
+        InitMode::Auto,
+        &mut sink,
+        None,
+    )
+    .unwrap();
+    (summary, sink)
+}
+
+/// The mean error over `frames`, mm.
+fn mean_over(summary: &RunSummary, frames: RangeInclusive<i64>) -> f64 {
+    let v: Vec<f64> = summary
+        .per_frame
+        .iter()
+        .filter(|f| frames.contains(&f.frame))
+        .filter_map(|f| f.error_mm)
+        .collect();
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+#[test]
+fn faults_give_no_nan_are_reported_and_the_track_is_taken_up_again() {
+    let (clean, _) = run(None, FilterKind::Ecpf, TrackerConfig::default());
+    let clean_after = mean_over(&clean, 50..=70);
+    assert!(
+        clean.unobserved.iter().all(|n| !FAULT_FRAMES.contains(n)),
+        "the clean take has observations on {:?}",
+        clean.unobserved
+    );
+    for fault in [Fault::Absent, Fault::Black, Fault::EmptyMask, Fault::Noise] {
+        let (summary, sink) = run(Some(fault), FilterKind::Ecpf, TrackerConfig::default());
+        assert_eq!(summary.frames, 70);
+        let reported: Vec<i64> = summary
+            .unobserved
+            .iter()
+            .copied()
+            .filter(|n| FAULT_FRAMES.contains(n))
+            .collect();
+        let after = mean_over(&summary, 50..=70);
+        eprintln!(
+            "{fault:?}: unobserved in the fault {reported:?}, re-initialised on {:?}, error after {after:.0} mm (clean {clean_after:.0} mm)",
+            summary.initialized
+        );
+        // Every frame without a person (or without a silhouette) is reported as unobserved;
+        // noise carries no person either, but what it looks like to the likelihood is not
+        // defined, so only the absence of NaN is required there.
+        if fault != Fault::Noise {
+            assert_eq!(
+                reported,
+                FAULT_FRAMES.collect::<Vec<_>>(),
+                "{fault:?}: frames without an observation must be reported"
+            );
+        }
+        // After the person returns, the track is taken up again: observed frames, and an
+        // error within 1.5x of the clean run's plus 50 mm over the last 20 frames.
+        let observed_after = sink
+            .frames
+            .iter()
+            .filter(|(n, observed, _)| (50..=70).contains(n) && *observed)
+            .count();
+        assert!(observed_after >= 18, "{fault:?}: {observed_after} observed");
+        assert!(
+            after <= 1.5 * clean_after + 50.0,
+            "{fault:?}: {after:.0} mm after the fault against {clean_after:.0} mm clean"
+        );
+    }
+}
+
+#[test]
+fn every_weight_underflowing_gives_no_nan() {
+    // A likelihood scale so steep that exp(log-weight) is 0 for every particle: the weights
+    // are normalised in log space, so the filter goes on.
+    let mut config = TrackerConfig::default();
+    config.likelihood.scale = 1e9;
+    config.particles.particles = 80;
+    for filter in [FilterKind::Pf, FilterKind::Apf, FilterKind::Ecpf] {
+        let (summary, sink) = run(None, filter, config.clone());
+        assert_eq!(sink.frames.len(), 70);
+        assert_eq!(summary.estimated, 70, "{filter:?}");
+    }
+}
