@@ -699,15 +699,12 @@ impl FrameSource for Sequence {
         let mut views = Vec::with_capacity(self.files.len());
         for (i, (f, camera)) in self.files.iter().zip(&self.info.cameras).enumerate() {
             let path = self.dir.join(f.frames.format(number));
-            let image = read_image(&path)?;
-            check_size(&path, camera, i, image.width(), image.height())?;
+            let image = decode_frame(&read_sized_image(&path, camera, i)?, &path)?;
             let mask = match &f.masks {
                 None => None,
                 Some(m) => {
                     let path = self.dir.join(m.format(number));
-                    let mask = read_mask(&path)?;
-                    check_size(&path, camera, i, mask.width(), mask.height())?;
-                    Some(mask)
+                    Some(decode_mask(&read_sized_image(&path, camera, i)?, &path)?)
                 }
             };
             views.push(View { image, mask });
@@ -740,15 +737,8 @@ impl FrameSource for Sequence {
             });
         }
         let path = self.dir.join(bg.format(index as i64 + 1));
-        let image = read_image(&path)?;
-        check_size(
-            &path,
-            &self.info.cameras[camera],
-            camera,
-            image.width(),
-            image.height(),
-        )?;
-        Ok(image)
+        let bytes = read_sized_image(&path, &self.info.cameras[camera], camera)?;
+        decode_frame(&bytes, &path)
     }
 
     fn ground_truth(&mut self, number: i64) -> Result<Option<Joints>> {
@@ -1178,8 +1168,13 @@ fn check_jpeg_complete(bytes: &[u8]) -> std::result::Result<(), String> {
 }
 
 /// Reads a frame as 8-bit gray or RGB (see the module documentation for the conversions).
-fn read_image(path: &Path) -> Result<DynamicImage> {
-    decode_frame(&read_image_file(path)?, path)
+/// Reads an image file of camera `index` and checks its size from the header, before it is
+/// decoded, so a file whose header claims a huge image costs no more than the camera's size.
+fn read_sized_image(path: &Path, camera: &Camera, index: usize) -> Result<Vec<u8>> {
+    let bytes = read_image_file(path)?;
+    let (w, h) = probe_image(&bytes, path)?;
+    check_size(path, camera, index, w, h)?;
+    Ok(bytes)
 }
 
 /// Decodes a frame or background image (PNG or JPEG, recognised by content) as 8-bit gray or
@@ -1219,11 +1214,6 @@ where
         let on = channels.iter().take(colour).any(|&v| v > zero);
         image::Luma([if on { 255 } else { 0 }])
     })
-}
-
-/// Reads a mask: 255 where any colour channel is above 0 at the file's bit depth, else 0.
-fn read_mask(path: &Path) -> Result<GrayImage> {
-    decode_mask(&read_image_file(path)?, path)
 }
 
 /// Decodes a foreground mask (PNG or JPEG): 255 where any colour channel is above 0 at the
