@@ -272,10 +272,10 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// the classic PF under the same drop, both from the take's initial pose, with the small
 /// training exemplar set above (seed 101, never an evaluation seed).
 ///
-/// Measured here (walk seed 1, 500 particles): EC-PF 289 mm mean and PF 814 mm over frames
+/// Measured here (walk seed 1, 500 particles): EC-PF 289 mm mean and PF 844 mm over frames
 /// 1..200 with the drop. The bound on EC-PF, 350 mm, is that figure plus about 20 %: a guard
 /// against regressions, far above the paper's 80 mm, which EC-PF does not reach yet (README,
-/// Status). The PF must stay at least 2× worse, the target ratio (measured 2.8×).
+/// Status). The PF must stay at least 2× worse, the target ratio (measured 2.9×).
 #[test]
 fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     let set = small_exemplars();
@@ -295,12 +295,14 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
             filter,
             ..TrackerConfig::default()
         };
-        let matcher = ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap();
+        // The PF gets no exemplars: a baseline is never re-initialised from them.
+        let matcher = (filter == FilterKind::Ecpf)
+            .then(|| ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap());
         let mut tracker = Tracker::new(
             config,
             BodyModel::new(info.body).unwrap(),
             vec![info.cameras[0].clone()],
-            Some(matcher),
+            matcher,
         )
         .unwrap();
         let summary = run_tracker(

@@ -929,7 +929,12 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
             if cameras.len() == 1 { "" } else { "s" }
         );
         for (condition, frames) in conditions.iter().zip(&selections) {
-            let mut tracker = setup.tracker(&config, cameras, exemplars.as_ref())?;
+            // The baselines get no exemplars unless they need them to start: they are never
+            // re-initialised from the exemplar estimate.
+            let exemplars = exemplars
+                .as_ref()
+                .filter(|_| setup.needs_exemplars(*filter));
+            let mut tracker = setup.tracker(&config, cameras, exemplars)?;
             let started = std::time::Instant::now();
             let summary = run_tracker(
                 setup.source.as_mut(),

@@ -14,8 +14,8 @@
 //!
 //! # Losing and finding the track
 //!
-//! When every particle's likelihood underflows, or the mean likelihood falls below
-//! [`TrackerConfig::lost_log_likelihood`], the track is lost: if the exemplar estimate of that
+//! When every particle's likelihood underflows, or the mean log-likelihood falls below
+//! [`TrackerConfig::lost_log_likelihood`] per camera, the track is lost: if the exemplar estimate of that
 //! frame is confident, the particles are re-initialised around it; otherwise the filter keeps
 //! its prediction and the frame is reported as without observation. Before the first
 //! initialisation (no `initial_pose`, no `--init gt`), frames wait for a confident exemplar
@@ -90,7 +90,8 @@ pub struct TrackerConfig {
     pub foreground_sample_step_px: u32,
     /// Exemplar features (must match the exemplar set's).
     pub features: FeatureParams,
-    /// Mean log-likelihood below which the track counts as lost.
+    /// Mean log-likelihood per camera below which the track counts as lost (the likelihood
+    /// sums its terms over the cameras, so the threshold is this times the camera count).
     pub lost_log_likelihood: Real,
     /// Share in `[0, 1]` of the exemplar's root-translation move that EC-PF applies (the joint
     /// angles and the root rotation follow the exemplar fully, scaled by the confidence).
@@ -473,8 +474,8 @@ impl Tracker {
             Some(Filter::Apf(apf)) => apf.step(&self.likelihood, &self.views[..]).step,
             None => unreachable_filter()?,
         };
-        let lost =
-            report.degenerate || report.log_mean_likelihood < self.config.lost_log_likelihood;
+        let lost_below = self.config.lost_log_likelihood * self.views.len().max(1) as Real;
+        let lost = report.degenerate || report.log_mean_likelihood < lost_below;
         let mut estimate = report.estimate;
         if let (true, Some(e)) = (lost && confidence > 0.0 && !initialized, &exemplar) {
             let state = e.state;
