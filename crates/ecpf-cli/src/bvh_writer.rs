@@ -36,89 +36,81 @@ fn euler_zxy(r: &Rot3) -> (Real, Real, Real) {
     (z, x, y)
 }
 
-/// The `HIERARCHY` section for `model`'s measurements.
+/// Every joint below the root rotates with these channels.
+const JOINT_CHANNELS: &str = "CHANNELS 3 Xrotation Yrotation Zrotation";
+
+fn offset_line(offset: [Real; 3]) -> String {
+    format!("OFFSET {:.6} {:.6} {:.6}", offset[0], offset[1], offset[2])
+}
+
+fn write_line(s: &mut String, depth: usize, text: &str) {
+    let _ = writeln!(s, "{}{text}", "\t".repeat(depth));
+}
+
+/// Writes `JOINT` lines for a chain of `(name, offset)` joints, each the child of the one
+/// before, ending in an End Site at `end_offset`, and closes every brace it opens.
+fn write_chain(s: &mut String, depth: usize, chain: &[(String, [Real; 3])], end_offset: [Real; 3]) {
+    for (k, (name, offset)) in chain.iter().enumerate() {
+        write_line(s, depth + k, &format!("JOINT {name}"));
+        write_line(s, depth + k, "{");
+        write_line(s, depth + k + 1, &offset_line(*offset));
+        write_line(s, depth + k + 1, JOINT_CHANNELS);
+    }
+    let d = depth + chain.len();
+    write_line(s, d, "End Site");
+    write_line(s, d, "{");
+    write_line(s, d + 1, &offset_line(end_offset));
+    write_line(s, d, "}");
+    for k in (0..chain.len()).rev() {
+        write_line(s, depth + k, "}");
+    }
+}
+
+/// The `HIERARCHY` section for `model`'s measurements. Offsets are in the parent's frame,
+/// which is the body's own (x right, y forward, z up), in cm.
 pub fn bvh_hierarchy(model: &BodyModel) -> String {
     let shape = model.shape();
     let l = &shape.lengths_m;
     let cm = |v: Real| v * CM_PER_M;
     let half_shoulder = cm(0.5 * shape.shoulder_width_m);
     let half_hip = cm(0.5 * shape.hip_width_m);
-    let rot = "CHANNELS 3 Xrotation Yrotation Zrotation";
     let mut s = String::new();
-    let mut line = |depth: usize, text: &str| {
-        let _ = writeln!(s, "{}{text}", "\t".repeat(depth));
-    };
-    line(0, "HIERARCHY");
-    line(0, "ROOT pelvis");
-    line(0, "{");
-    line(1, "OFFSET 0.000000 0.000000 0.000000");
-    line(
+    write_line(&mut s, 0, "HIERARCHY");
+    write_line(&mut s, 0, "ROOT pelvis");
+    write_line(&mut s, 0, "{");
+    write_line(&mut s, 1, &offset_line([0.0; 3]));
+    write_line(
+        &mut s,
         1,
         "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
     );
-    // Offsets are in the parent's frame, which is the body's own (x right, y forward, z up).
-    let joint = |name: &str, offset: [Real; 3]| {
-        (
-            format!("JOINT {name}"),
-            format!("OFFSET {:.6} {:.6} {:.6}", offset[0], offset[1], offset[2]),
-        )
-    };
-    let end =
-        |offset: [Real; 3]| format!("OFFSET {:.6} {:.6} {:.6}", offset[0], offset[1], offset[2]);
-    // Thorax and neck, head end site.
-    let (j, o) = joint("thorax", [0.0, 0.0, cm(l.torso)]);
-    line(1, &j);
-    line(1, "{");
-    line(2, &o);
-    line(2, rot);
-    let (j, o) = joint("neck", [0.0, 0.0, 0.0]);
-    line(2, &j);
-    line(2, "{");
-    line(3, &o);
-    line(3, rot);
-    line(3, "End Site");
-    line(3, "{");
-    line(4, &end([0.0, 0.0, cm(l.head)]));
-    line(3, "}");
-    line(2, "}");
+    // The thorax (rigid with the pelvis) carries the neck and both arms.
+    write_line(&mut s, 1, "JOINT thorax");
+    write_line(&mut s, 1, "{");
+    write_line(&mut s, 2, &offset_line([0.0, 0.0, cm(l.torso)]));
+    write_line(&mut s, 2, JOINT_CHANNELS);
+    write_chain(
+        &mut s,
+        2,
+        &[("neck".to_string(), [0.0; 3])],
+        [0.0, 0.0, cm(l.head)],
+    );
     for (side, x) in [("l", -half_shoulder), ("r", half_shoulder)] {
-        let (j, o) = joint(&format!("{side}_shoulder"), [x, 0.0, 0.0]);
-        line(2, &j);
-        line(2, "{");
-        line(3, &o);
-        line(3, rot);
-        let (j, o) = joint(&format!("{side}_elbow"), [0.0, 0.0, -cm(l.upper_arm)]);
-        line(3, &j);
-        line(3, "{");
-        line(4, &o);
-        line(4, rot);
-        line(4, "End Site");
-        line(4, "{");
-        line(5, &end([0.0, 0.0, -cm(l.lower_arm)]));
-        line(4, "}");
-        line(3, "}");
-        line(2, "}");
+        let chain = [
+            (format!("{side}_shoulder"), [x, 0.0, 0.0]),
+            (format!("{side}_elbow"), [0.0, 0.0, -cm(l.upper_arm)]),
+        ];
+        write_chain(&mut s, 2, &chain, [0.0, 0.0, -cm(l.lower_arm)]);
     }
-    line(1, "}");
+    write_line(&mut s, 1, "}");
     for (side, x) in [("l", -half_hip), ("r", half_hip)] {
-        let (j, o) = joint(&format!("{side}_hip"), [x, 0.0, 0.0]);
-        line(1, &j);
-        line(1, "{");
-        line(2, &o);
-        line(2, rot);
-        let (j, o) = joint(&format!("{side}_knee"), [0.0, 0.0, -cm(l.thigh)]);
-        line(2, &j);
-        line(2, "{");
-        line(3, &o);
-        line(3, rot);
-        line(3, "End Site");
-        line(3, "{");
-        line(4, &end([0.0, 0.0, -cm(l.calf)]));
-        line(3, "}");
-        line(2, "}");
-        line(1, "}");
+        let chain = [
+            (format!("{side}_hip"), [x, 0.0, 0.0]),
+            (format!("{side}_knee"), [0.0, 0.0, -cm(l.thigh)]),
+        ];
+        write_chain(&mut s, 1, &chain, [0.0, 0.0, -cm(l.calf)]);
     }
-    line(0, "}");
+    write_line(&mut s, 0, "}");
     s
 }
 
@@ -142,13 +134,15 @@ pub fn bvh_motion_line(model: &BodyModel, state: &BodyState) -> String {
         deg(s[dof::NECK_LATERAL]),
         deg(s[dof::NECK_TWIST]),
     ]);
-    // Left: Rx(flex)·Ry(abd)·Rz(twist); right mirrored: Rx(flex)·Ry(−abd)·Rz(−twist).
-    for (flex, abd, twist, elbow, side) in [
+    // Arms then legs, left then right, in hierarchy order. Left: Rx(flex)·Ry(abd)·Rz(twist);
+    // right mirrored: Rx(flex)·Ry(−abd)·Rz(−twist). Elbows bend Rx(flex), knees Rx(−flex).
+    let limbs = [
         (
             dof::L_SHOULDER_FLEX,
             dof::L_SHOULDER_ABD,
             dof::L_SHOULDER_TWIST,
             dof::L_ELBOW_FLEX,
+            1.0,
             1.0,
         ),
         (
@@ -157,19 +151,15 @@ pub fn bvh_motion_line(model: &BodyModel, state: &BodyState) -> String {
             dof::R_SHOULDER_TWIST,
             dof::R_ELBOW_FLEX,
             -1.0,
+            1.0,
         ),
-    ] {
-        values.extend([deg(s[flex]), deg(side * s[abd]), deg(side * s[twist])]);
-        values.extend([deg(s[elbow]), 0.0, 0.0]);
-    }
-    // Hips as the shoulders; knees bend backwards: Rx(−flex).
-    for (flex, abd, twist, knee, side) in [
         (
             dof::L_HIP_FLEX,
             dof::L_HIP_ABD,
             dof::L_HIP_TWIST,
             dof::L_KNEE_FLEX,
             1.0,
+            -1.0,
         ),
         (
             dof::R_HIP_FLEX,
@@ -177,10 +167,12 @@ pub fn bvh_motion_line(model: &BodyModel, state: &BodyState) -> String {
             dof::R_HIP_TWIST,
             dof::R_KNEE_FLEX,
             -1.0,
+            -1.0,
         ),
-    ] {
+    ];
+    for (flex, abd, twist, hinge, side, hinge_sign) in limbs {
         values.extend([deg(s[flex]), deg(side * s[abd]), deg(side * s[twist])]);
-        values.extend([deg(-s[knee]), 0.0, 0.0]);
+        values.extend([deg(hinge_sign * s[hinge]), 0.0, 0.0]);
     }
     let mut line = String::with_capacity(values.len() * 11);
     for (k, v) in values.iter().enumerate() {

@@ -24,6 +24,7 @@ use mcap::records::MessageHeader;
 use serde_json::json;
 
 use crate::error::{Result, SequenceError};
+use crate::output::encode_jpeg;
 use crate::run::{FrameRecord, FrameSink, RunSummary};
 use crate::source::{Joints, SequenceInfo};
 
@@ -38,9 +39,6 @@ pub const TOPIC_ERROR: &str = "/ecpf/error";
 pub fn image_topic(camera_name: &str) -> String {
     format!("/camera/{camera_name}/image")
 }
-
-/// JPEG quality of the logged frames.
-const JPEG_QUALITY: u8 = 85;
 
 const COMPRESSED_IMAGE_SCHEMA: &str = r#"{"title":"foxglove.CompressedImage","description":"A compressed image","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"description":"Timestamp of image"},"frame_id":{"type":"string","description":"Frame of reference for the image. The origin of the frame is the optical center of the camera. +x points to the right in the image, +y points down, and +z points into the plane of the image."},"data":{"type":"string","contentEncoding":"base64","description":"Compressed image data"},"format":{"type":"string","description":"Image format: jpeg, png or webp"}}}"#;
 
@@ -265,10 +263,7 @@ impl FrameSink for McapWriter {
         }
         for k in 0..self.images.len() {
             let (c, id, name) = self.images[k].clone();
-            self.jpeg.clear();
-            let rgb = record.frame.views[c].image.to_rgb8();
-            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut self.jpeg, JPEG_QUALITY)
-                .encode_image(&rgb)
+            encode_jpeg(&record.frame.views[c].image, &mut self.jpeg)
                 .map_err(|e| mcap_error(&self.dest, e))?;
             let msg = json!({
                 "timestamp": {"sec": time_ns / 1_000_000_000, "nsec": time_ns % 1_000_000_000},

@@ -441,3 +441,19 @@ pub fn draw_skeleton(image: &mut RgbImage, camera: &Camera, joints: &Joints, col
         );
     }
 }
+
+/// JPEG quality of the frames the MCAP and Rerun logs carry.
+pub const LOG_JPEG_QUALITY: u8 = 85;
+
+/// Encodes a frame as JPEG into `out` (cleared first): 8-bit gray and RGB as they are (what
+/// every source gives), anything else converted to RGB.
+pub fn encode_jpeg(image: &image::DynamicImage, out: &mut Vec<u8>) -> image::ImageResult<()> {
+    out.clear();
+    let mut encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(out, LOG_JPEG_QUALITY);
+    match image {
+        image::DynamicImage::ImageLuma8(_) | image::DynamicImage::ImageRgb8(_) => {
+            encoder.encode_image(image)
+        }
+        other => encoder.encode_image(&other.to_rgb8()),
+    }
+}

@@ -19,14 +19,12 @@ use ecpf_core::{BodyState, Camera, Joint, lift::BONES};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
 use crate::error::{Result, SequenceError};
+use crate::output::encode_jpeg;
 use crate::run::{FrameRecord, FrameSink, RunSummary};
 use crate::source::{Joints, SequenceInfo};
 
 /// Particles drawn in `world/particles` at most (an evenly spaced subset of larger clouds).
 pub const MAX_PARTICLES_DRAWN: usize = 200;
-
-/// JPEG quality of the logged frames.
-const JPEG_QUALITY: u8 = 85;
 
 /// Where the recording goes.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -229,10 +227,7 @@ impl FrameSink for RerunLogger {
         self.stream()?.set_time_sequence("frame", record.number);
         for k in 0..self.cameras.len() {
             let (c, _, name) = &self.cameras[k];
-            let rgb = record.frame.views[*c].image.to_rgb8();
-            self.jpeg.clear();
-            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut self.jpeg, JPEG_QUALITY)
-                .encode_image(&rgb)
+            encode_jpeg(&record.frame.views[*c].image, &mut self.jpeg)
                 .map_err(|e| rerun_error("recording", e))?;
             let image = rerun::EncodedImage::from_file_contents(self.jpeg.clone())
                 .with_media_type(rerun::MediaType::JPEG);
