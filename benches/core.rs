@@ -124,7 +124,7 @@ fn bench_likelihood(c: &mut Criterion) {
     let model = BodyModel::default();
     let truth = pose();
     let mut g = c.benchmark_group("likelihood_per_particle");
-    for cameras in [1usize, 4] {
+    for cameras in 1usize..=4 {
         let cams = rig(cameras);
         let views: Vec<_> = cams.iter().map(|c| view(&model, c, &truth)).collect();
         let lik = ImageLikelihood::new(model.clone(), cams, LikelihoodParams::default()).unwrap();
@@ -132,7 +132,8 @@ fn bench_likelihood(c: &mut Criterion) {
         x[0] += 0.03;
         g.throughput(Throughput::Elements(1));
         g.bench_with_input(BenchmarkId::new("cameras", cameras), &cameras, |b, _| {
-            b.iter(|| lik.log_likelihood(black_box(&x), &views, &mut ()))
+            let mut scratch = Default::default();
+            b.iter(|| lik.log_likelihood(black_box(&x), &views, &mut scratch))
         });
     }
     g.finish();
@@ -163,10 +164,10 @@ fn bench_filters(c: &mut Criterion) {
             });
         }
     }
-    {
-        // Peer: PARSEC bodytrack, 4 cameras 640×480, 4000 particles × 5 layers: 360–370 ms per
-        // frame on this machine class (target ≤ 37 ms).
-        let cams = rig(4);
+    // Peer: PARSEC bodytrack, 4 cameras 640×480, 4000 particles × 5 layers: 360–370 ms per
+    // frame on this machine class (target ≤ 37 ms). Also 1 to 3 cameras, for the scaling.
+    for cameras in 1usize..=4 {
+        let cams = rig(cameras);
         let views: Vec<_> = cams.iter().map(|c| view(&model, c, &truth)).collect();
         let lik = ImageLikelihood::new(model.clone(), cams, LikelihoodParams::default()).unwrap();
         let config = FilterConfig {
@@ -184,7 +185,7 @@ fn bench_filters(c: &mut Criterion) {
         )
         .unwrap();
         g.throughput(Throughput::Elements(4000 * 5));
-        g.bench_function(BenchmarkId::new("apf_4cam_4000x5", 4000), |b| {
+        g.bench_function(BenchmarkId::new("apf_4000x5_cameras", cameras), |b| {
             b.iter(|| apf.step(&lik, &views[..]))
         });
     }

@@ -77,6 +77,15 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
     let raster = Rasterizer::new(cam.clone());
     let features = FeatureParams::default();
     let set = training_set(&raster, &model, &features);
+    let exact = MatchParams {
+        prefilter: 0,
+        ..MatchParams::default()
+    };
+    let mut exact_estimator = PoseEstimator::new(
+        ExemplarMatcher::new(set.clone(), exact).unwrap(),
+        model.clone(),
+        features,
+    );
     let matcher = ExemplarMatcher::new(set, MatchParams::default()).unwrap();
     let mut estimator = PoseEstimator::new(matcher, model.clone(), features);
     let background = RgbImage::from_fn(644, 484, |x, y| {
@@ -118,6 +127,13 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
             .unwrap()
             .expect("an estimate");
         let e = model.joint_error_mm(&est.state, &truth);
+        // The shapeme prefilter (64 of 144) keeps the exemplar that ranking every exemplar
+        // exactly picks.
+        let exact_est = exact_estimator
+            .estimate(&gray, Some(&buffers.mask), &cam, &fallback, None)
+            .unwrap()
+            .expect("an estimate");
+        assert_eq!(exact_est.matched.exemplar, est.matched.exemplar, "pose {i}");
         eprintln!(
             "pose {i}: exemplar {} (cost {:.3}), scale {:.4} vs true {:.4}, error {e:.0} mm",
             estimator.matcher().set().exemplars()[est.matched.exemplar].source,

@@ -72,7 +72,7 @@ fn likelihood_peaks_at_the_true_pose_and_falls_off_along_random_directions() {
     let truth = test_pose();
     let views = vec![rendered_view(&model, &camera, &truth)];
     let lik = ImageLikelihood::new(model.clone(), vec![camera], params()).unwrap();
-    let at_truth = lik.log_likelihood(&truth, &views, &mut ());
+    let at_truth = lik.log_likelihood(&truth, &views, &mut Default::default());
     eprintln!(
         "log-likelihood at the truth: {at_truth:.4} ({:?})",
         lik.terms(&truth, &views)
@@ -85,7 +85,7 @@ fn likelihood_peaks_at_the_true_pose_and_falls_off_along_random_directions() {
         for &alpha in &steps {
             let mut x = truth + d * alpha;
             model.clamp(&mut x);
-            let v = lik.log_likelihood(&x, &views, &mut ());
+            let v = lik.log_likelihood(&x, &views, &mut Default::default());
             if alpha > 0.0 {
                 assert!(
                     v < at_truth,
@@ -135,9 +135,9 @@ fn cameras_add_their_terms() {
         ImageLikelihood::new(model.clone(), vec![front.clone(), side.clone()], params()).unwrap();
     let one = ImageLikelihood::new(model.clone(), vec![front], params()).unwrap();
     let other = ImageLikelihood::new(model.clone(), vec![side], params()).unwrap();
-    let sum = one.log_likelihood(&probe, &views[..1], &mut ())
-        + other.log_likelihood(&probe, &views[1..], &mut ());
-    let joint = both.log_likelihood(&probe, &views, &mut ());
+    let sum = one.log_likelihood(&probe, &views[..1], &mut Default::default())
+        + other.log_likelihood(&probe, &views[1..], &mut Default::default());
+    let joint = both.log_likelihood(&probe, &views, &mut Default::default());
     assert!((sum - joint).abs() < 1e-12, "{sum} vs {joint}");
 }
 

@@ -3,9 +3,9 @@
 use std::f64::consts::TAU;
 
 use ecpf_vision::{
-    EdgePoint, ShapeContextParams, ShapeContextScratch, ShapeContexts, VisionError,
-    cost_matrix_into, descriptor_distance, sample_edge_points_into, select_representatives,
-    shortlist,
+    EdgePoint, ShapeContextParams, ShapeContextScratch, ShapeContexts, ShapemeCodebook,
+    VisionError, chi_squared, cost_matrix_into, descriptor_distance, sample_edge_points_into,
+    select_representatives, shortlist,
 };
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -704,6 +704,61 @@ fn shortlist_ranks_the_perturbed_target_first() {
         shortlist(&query, &reps, &candidates, 1000, &mut all).unwrap();
         assert_eq!(all.len(), n_cand);
     }
+}
+
+#[test]
+fn shapemes_rank_the_perturbed_target_near_the_top_and_are_deterministic() {
+    let params = ShapeContextParams::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let n_cand = 60;
+    let curves: Vec<Curve> = (0..n_cand).map(|_| Curve::random(&mut rng)).collect();
+    let candidates: Vec<ShapeContexts> = curves
+        .iter()
+        .map(|c| sampled_contexts(&c.points(1300, 1.5, 40.0, -20.0, 0.02, &mut rng), &params).1)
+        .collect();
+    let book = ShapemeCodebook::train(&candidates, 32, 9).unwrap();
+    assert_eq!(book.len(), 32);
+    assert_eq!(ShapemeCodebook::train(&candidates, 32, 9).unwrap(), book);
+    let histograms: Vec<Vec<f32>> = candidates
+        .iter()
+        .map(|c| {
+            let mut h = Vec::new();
+            book.histogram_into(c, &mut h).unwrap();
+            h
+        })
+        .collect();
+    for h in &histograms {
+        assert!((h.iter().sum::<f32>() - 1.0).abs() < 1e-4);
+        assert_eq!(chi_squared(h, h), 0.0);
+    }
+    let mut ranks = Vec::new();
+    for (t, curve) in curves.iter().enumerate().step_by(7) {
+        // The same curve, resampled at another scale and place with fresh noise.
+        let (_, query) = sampled_contexts(
+            &curve.points(1500, 0.8, 300.0, 200.0, 0.02, &mut rng),
+            &params,
+        );
+        let mut h = Vec::new();
+        book.histogram_into(&query, &mut h).unwrap();
+        let d_target = chi_squared(&h, &histograms[t]);
+        let rank = histograms
+            .iter()
+            .filter(|o| chi_squared(&h, o) < d_target)
+            .count();
+        ranks.push(rank);
+    }
+    // A prefilter of a tenth of the set keeps every target.
+    assert!(ranks.iter().all(|&r| r < n_cand / 10), "ranks {ranks:?}");
+    assert!(ShapemeCodebook::train(&candidates, 0, 9).is_err());
+    assert!(ShapemeCodebook::train(&[ShapeContexts::default()], 4, 9).is_err());
+    let other = compute(
+        &circle(30, 0.0, 0.0, 10.0),
+        &ShapeContextParams {
+            radial_bins: 3,
+            ..params
+        },
+    );
+    assert!(book.histogram_into(&other, &mut Vec::new()).is_err());
 }
 
 #[test]

@@ -9,7 +9,7 @@ use std::time::Instant;
 use ecpf_core::{BodyState, Camera};
 use ecpf_vision::{
     BackgroundFrame, BackgroundModel, BackgroundParams, CleanupParams, CleanupScratch, FrameResult,
-    Tracker, ViewInput, clean_mask_into, mask_from_precomputed_into,
+    Tracker, ViewInput, clean_mask_into, luma_into, mask_from_precomputed_into,
 };
 use image::{DynamicImage, GrayImage};
 use serde::Serialize;
@@ -343,12 +343,12 @@ fn track_frames(
         let t0 = Instant::now();
         let frame: Frame = source.frame(number)?;
         let t1 = Instant::now();
-        grays.clear();
+        grays.resize(cameras.len(), GrayImage::new(1, 1));
         masks.resize(cameras.len(), GrayImage::new(1, 1));
         let mut have_masks = true;
         for (slot, &c) in cameras.iter().enumerate() {
             let view = &frame.views[c];
-            grays.push(view.image.to_luma8());
+            luma_into(&view.image, &mut grays[slot]);
             match (&view.mask, silhouettes.as_mut()) {
                 (Some(m), _) => {
                     if masks[slot].dimensions() != m.dimensions() {

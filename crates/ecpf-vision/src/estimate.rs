@@ -19,7 +19,10 @@ use crate::shape_context::{
     SampleScratch, ShapeContextParams, ShapeContextScratch, ShapeContexts, cost_matrix_into,
     sample_edge_points_with, select_representatives, shortlist,
 };
+use crate::shapeme::{ShapemeCodebook, chi_squared};
 use crate::tps::ThinPlateSpline;
+#[cfg(feature = "rayon")]
+use rayon::prelude::*;
 
 /// Settings of the shape features of a frame (and of every exemplar, which must use the same).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -59,6 +62,7 @@ impl Default for FeatureParams {
 pub struct FeatureScratch {
     edges: EdgeScratch,
     edge_image: GrayImage,
+    band: GrayImage,
     pixels: Vec<EdgePoint>,
     sample: SampleScratch,
     contexts: ShapeContextScratch,
@@ -102,23 +106,20 @@ pub fn shape_features_into(
                     got: format!("{}x{}", m.width(), m.height()),
                 });
             }
-            let mut band = imageproc::morphology::dilate(m, Norm::LInf, params.roi_dilate_px);
-            if params.boundary_only {
-                let inner = imageproc::morphology::erode(m, Norm::LInf, params.roi_dilate_px);
-                for (b, i) in band.iter_mut().zip(inner.iter()) {
-                    if *i > 0 {
-                        *b = 0;
-                    }
-                }
-            }
-            Some(band)
+            silhouette_band_into(
+                m,
+                params.roi_dilate_px,
+                params.boundary_only,
+                &mut scratch.band,
+            );
+            Some(&scratch.band)
         }
         None => None,
     };
     edge_points_into(
         &scratch.edge_image,
         &scratch.edges,
-        roi.as_ref(),
+        roi,
         &mut scratch.pixels,
     )?;
     if scratch.pixels.len() < 3 {
@@ -140,10 +141,64 @@ pub fn shape_features_into(
     )
 }
 
+/// The pixels within `radius_px` (L∞) of the silhouette `mask` into `band` (255 there, 0
+/// elsewhere; resized to the mask), less those deeper than `radius_px` inside it when
+/// `boundary_only`. The morphology runs only on the silhouette's bounding box grown by the
+/// radius, which gives the same result as on the whole image: nothing outside that box is
+/// within reach of a silhouette pixel.
+fn silhouette_band_into(
+    mask: &GrayImage,
+    radius_px: u8,
+    boundary_only: bool,
+    band: &mut GrayImage,
+) {
+    if band.dimensions() != mask.dimensions() {
+        *band = GrayImage::new(mask.width(), mask.height());
+    } else {
+        band.fill(0);
+    }
+    let (w, h) = mask.dimensions();
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for (y, row) in mask.as_raw().chunks_exact(w.max(1) as usize).enumerate() {
+        if let (Some(first), Some(last)) = (
+            row.iter().position(|&v| v > 0),
+            row.iter().rposition(|&v| v > 0),
+        ) {
+            x0 = x0.min(first as u32);
+            x1 = x1.max(first.max(last) as u32 + 1);
+            y0 = y0.min(y as u32);
+            y1 = y as u32 + 1;
+        }
+    }
+    if x0 >= x1 || y0 >= y1 {
+        return;
+    }
+    let r = u32::from(radius_px);
+    let (x0, y0) = (x0.saturating_sub(r), y0.saturating_sub(r));
+    let (x1, y1) = ((x1 + r).min(w), (y1 + r).min(h));
+    let crop = image::imageops::crop_imm(mask, x0, y0, x1 - x0, y1 - y0).to_image();
+    let mut grown = imageproc::morphology::dilate(&crop, Norm::LInf, radius_px);
+    if boundary_only {
+        let inner = imageproc::morphology::erode(&crop, Norm::LInf, radius_px);
+        for (b, i) in grown.iter_mut().zip(inner.iter()) {
+            if *i > 0 {
+                *b = 0;
+            }
+        }
+    }
+    image::imageops::replace(band, &grown, i64::from(x0), i64::from(y0));
+}
+
 /// Settings of the exemplar matching.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MatchParams {
+    /// Number of exemplars kept by the shapeme ranking for the representative-shape-context
+    /// pruning (Mori et al. 2005, §4). 0, or a value at least the set's size, turns the
+    /// shapeme stage off, so that every exemplar is ranked exactly.
+    pub prefilter: usize,
+    /// Number of shapemes in the codebook learned from the exemplar set.
+    pub shapemes: usize,
     /// Number of exemplars kept by the representative-shape-context pruning for full matching.
     pub shortlist: usize,
     /// Number of representative points of the frame used for pruning.
@@ -157,6 +212,8 @@ pub struct MatchParams {
 impl Default for MatchParams {
     fn default() -> Self {
         Self {
+            prefilter: 64,
+            shapemes: 64,
             shortlist: 8,
             representatives: 16,
             outlier_cost: 0.25,
@@ -189,12 +246,26 @@ pub struct ExemplarMatch {
 pub struct ExemplarMatcher {
     set: ExemplarSet,
     params: MatchParams,
-    solver: AssignmentSolver,
-    cost: Vec<f64>,
-    matching: Matching,
+    /// Buffers of the full matches, one per shortlisted exemplar (they run in parallel).
+    scratches: Vec<MatchScratch>,
     representatives: Vec<usize>,
     candidates: Vec<(usize, f64)>,
+    shapemes: Option<ShapemeIndex>,
+    /// The frame's shapeme histogram and its χ² distance to every exemplar.
+    histogram: Vec<f32>,
+    ranked: Vec<(f32, usize)>,
 }
+
+/// The shapeme stage of [`ExemplarMatcher`]: the codebook and every exemplar's histogram.
+#[derive(Debug, Clone)]
+struct ShapemeIndex {
+    codebook: ShapemeCodebook,
+    /// `set.len() × codebook.len()` histograms.
+    histograms: Vec<f32>,
+}
+
+/// Seed of the shapeme codebook's k-means++ seeding (the codebook is a function of the set).
+const SHAPEME_SEED: u64 = 0x0053_4841_5045_4d45; // "SHAPEME"
 
 impl ExemplarMatcher {
     /// A matcher over `set`.
@@ -204,11 +275,14 @@ impl ExemplarMatcher {
                 what: "exemplar set",
             });
         }
-        if params.shortlist == 0 || params.representatives == 0 {
+        if params.shortlist == 0 || params.representatives == 0 || params.shapemes == 0 {
             return Err(VisionError::InvalidParameter {
                 name: "shortlist",
-                value: format!("{} / {}", params.shortlist, params.representatives),
-                expected: "a shortlist and a representative count of at least 1",
+                value: format!(
+                    "{} / {} / {}",
+                    params.shortlist, params.representatives, params.shapemes
+                ),
+                expected: "a shortlist, a representative count and a shapeme count of at least 1",
             });
         }
         let valid = params.outlier_cost.is_finite()
@@ -222,15 +296,61 @@ impl ExemplarMatcher {
                 expected: "outlier_cost > 0 and tps_lambda >= 0, finite",
             });
         }
+        let shapemes = if params.prefilter > 0 && params.prefilter < set.len() {
+            let codebook = ShapemeCodebook::train(set.contexts(), params.shapemes, SHAPEME_SEED)?;
+            let mut histograms = Vec::with_capacity(set.len() * codebook.len());
+            let mut h = Vec::new();
+            for contexts in set.contexts() {
+                codebook.histogram_into(contexts, &mut h)?;
+                histograms.extend_from_slice(&h);
+            }
+            Some(ShapemeIndex {
+                codebook,
+                histograms,
+            })
+        } else {
+            None
+        };
         Ok(Self {
             set,
             params,
-            solver: AssignmentSolver::new(),
-            cost: Vec::new(),
-            matching: Matching::new(),
+            scratches: Vec::new(),
             representatives: Vec::new(),
             candidates: Vec::new(),
+            shapemes,
+            histogram: Vec::new(),
+            ranked: Vec::new(),
         })
+    }
+
+    /// Indices of the exemplars the representative-shape-context pruning looks at, in
+    /// increasing order: the `prefilter` nearest to `frame` by the χ² distance of shapeme
+    /// histograms (ties to the lower index), or every exemplar without a shapeme stage.
+    fn prefiltered(&mut self, frame: &ShapeFeatures) -> Result<Option<Vec<usize>>> {
+        let Some(index) = &self.shapemes else {
+            return Ok(None);
+        };
+        index
+            .codebook
+            .histogram_into(&frame.contexts, &mut self.histogram)?;
+        let k = index.codebook.len().max(1);
+        self.ranked.clear();
+        self.ranked.extend(
+            index
+                .histograms
+                .chunks_exact(k)
+                .enumerate()
+                .map(|(e, h)| (chi_squared(&self.histogram, h), e)),
+        );
+        let keep = self.params.prefilter.min(self.ranked.len());
+        let by_distance =
+            |a: &(f32, usize), b: &(f32, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        if keep < self.ranked.len() {
+            self.ranked.select_nth_unstable_by(keep, by_distance);
+        }
+        let mut kept: Vec<usize> = self.ranked[..keep].iter().map(|&(_, e)| e).collect();
+        kept.sort_unstable();
+        Ok(Some(kept))
     }
 
     /// The exemplar set.
@@ -269,63 +389,175 @@ impl ExemplarMatcher {
             self.params.representatives.min(n),
             &mut self.representatives,
         );
-        shortlist(
-            &frame.contexts,
-            &self.representatives,
-            self.set.contexts(),
-            self.params.shortlist,
-            &mut self.candidates,
-        )?;
-        for &(index, _) in &self.candidates {
-            let exemplar_sc = &self.set.contexts()[index];
-            let m = exemplar_sc.len();
-            cost_matrix_into(&frame.contexts, exemplar_sc, &mut self.cost)?;
-            // Normalise eq. (11) by the number of other points in a histogram, so costs do not
-            // grow with the sample count.
-            let scale = 1.0 / (n.max(m).saturating_sub(1).max(1)) as f64;
-            for c in &mut self.cost {
-                *c *= scale;
+        match self.prefiltered(frame)? {
+            Some(kept) => {
+                let subset: Vec<&ShapeContexts> =
+                    kept.iter().map(|&e| &self.set.contexts()[e]).collect();
+                shortlist(
+                    &frame.contexts,
+                    &self.representatives,
+                    &subset,
+                    self.params.shortlist,
+                    &mut self.candidates,
+                )?;
+                for c in &mut self.candidates {
+                    c.0 = kept[c.0];
+                }
             }
-            match_with_outliers(
-                &mut self.solver,
-                &self.cost,
-                n,
-                m,
-                self.params.outlier_cost,
-                &mut self.matching,
-            )?;
-            let pairs = &self.matching.pairs;
-            if pairs.len() < 3 {
-                continue;
+            None => shortlist(
+                &frame.contexts,
+                &self.representatives,
+                self.set.contexts(),
+                self.params.shortlist,
+                &mut self.candidates,
+            )?,
+        }
+        let (set, params) = (&self.set, &self.params);
+        let count = self.candidates.len();
+        self.scratches
+            .resize_with(count.max(self.scratches.len()), MatchScratch::default);
+        let one = |(&(index, _), scratch): (&(usize, f64), &mut MatchScratch)| {
+            match_exemplar(set, params, frame, index, scratch)
+        };
+        #[cfg(feature = "rayon")]
+        let results: Vec<Result<Option<ExemplarMatch>>> = self
+            .candidates
+            .par_iter()
+            .zip(self.scratches[..count].par_iter_mut())
+            .map(one)
+            .collect();
+        #[cfg(not(feature = "rayon"))]
+        let results: Vec<Result<Option<ExemplarMatch>>> = self
+            .candidates
+            .iter()
+            .zip(&mut self.scratches[..count])
+            .map(one)
+            .collect();
+        for r in results {
+            if let Some(m) = r? {
+                out.push(m);
             }
-            let exemplar = &self.set.exemplars()[index];
-            let source: Vec<Pt2> = pairs
-                .iter()
-                .map(|&(_, j)| {
-                    let p = exemplar.points[j];
-                    Pt2::new(p.x_px as Real, p.y_px as Real)
-                })
-                .collect();
-            let target: Vec<Pt2> = pairs
-                .iter()
-                .map(|&(i, _)| {
-                    let p = frame.points[i];
-                    Pt2::new(p.x_px as Real, p.y_px as Real)
-                })
-                .collect();
-            let Ok(tps) = ThinPlateSpline::fit(&source, &target, self.params.tps_lambda) else {
-                continue;
-            };
-            out.push(ExemplarMatch {
-                exemplar: index,
-                cost: self.matching.total_cost / n as Real,
-                joints_px: exemplar.joints_px.map(|j| tps.apply(&j)),
-                depth: exemplar.depth,
-                matched: pairs.len(),
-                tps_scale: tps.affine_scale(),
-            });
         }
         out.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(a.exemplar.cmp(&b.exemplar)));
         Ok(())
+    }
+}
+
+/// Buffers of one full match.
+#[derive(Debug, Clone, Default)]
+struct MatchScratch {
+    solver: AssignmentSolver,
+    cost: Vec<f64>,
+    matching: Matching,
+}
+
+/// Matches `frame` to exemplar `index` with Kuhn–Munkres (outliers allowed) and transfers its
+/// joints through a thin-plate spline; `None` when fewer than three points match or the spline
+/// is degenerate.
+fn match_exemplar(
+    set: &ExemplarSet,
+    params: &MatchParams,
+    frame: &ShapeFeatures,
+    index: usize,
+    scratch: &mut MatchScratch,
+) -> Result<Option<ExemplarMatch>> {
+    let n = frame.points.len();
+    let exemplar_sc = &set.contexts()[index];
+    let m = exemplar_sc.len();
+    cost_matrix_into(&frame.contexts, exemplar_sc, &mut scratch.cost)?;
+    // Normalise eq. (11) by the number of other points in a histogram, so costs do not grow
+    // with the sample count.
+    let scale = 1.0 / (n.max(m).saturating_sub(1).max(1)) as f64;
+    for c in &mut scratch.cost {
+        *c *= scale;
+    }
+    match_with_outliers(
+        &mut scratch.solver,
+        &scratch.cost,
+        n,
+        m,
+        params.outlier_cost,
+        &mut scratch.matching,
+    )?;
+    let pairs = &scratch.matching.pairs;
+    if pairs.len() < 3 {
+        return Ok(None);
+    }
+    let exemplar = &set.exemplars()[index];
+    let source: Vec<Pt2> = pairs
+        .iter()
+        .map(|&(_, j)| {
+            let p = exemplar.points[j];
+            Pt2::new(p.x_px as Real, p.y_px as Real)
+        })
+        .collect();
+    let target: Vec<Pt2> = pairs
+        .iter()
+        .map(|&(i, _)| {
+            let p = frame.points[i];
+            Pt2::new(p.x_px as Real, p.y_px as Real)
+        })
+        .collect();
+    let Ok(tps) = ThinPlateSpline::fit(&source, &target, params.tps_lambda) else {
+        return Ok(None);
+    };
+    Ok(Some(ExemplarMatch {
+        exemplar: index,
+        cost: scratch.matching.total_cost / n as Real,
+        joints_px: exemplar.joints_px.map(|j| tps.apply(&j)),
+        depth: exemplar.depth,
+        matched: pairs.len(),
+        tps_scale: tps.affine_scale(),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mask of a few rectangles, some touching the image border.
+    fn mask(w: u32, h: u32, boxes: &[(u32, u32, u32, u32)]) -> GrayImage {
+        let mut m = GrayImage::new(w, h);
+        for &(x0, y0, x1, y1) in boxes {
+            for y in y0..y1.min(h) {
+                for x in x0..x1.min(w) {
+                    m.put_pixel(x, y, image::Luma([255]));
+                }
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn the_bounding_box_band_equals_the_whole_image_morphology() {
+        let cases = [
+            vec![(20, 15, 30, 40)],
+            vec![(0, 0, 5, 5), (50, 30, 64, 48)],
+            vec![(10, 0, 12, 48)],
+            vec![],
+        ];
+        for boxes in &cases {
+            let m = mask(64, 48, boxes);
+            for (radius, boundary_only) in [(0, false), (3, false), (4, true), (9, true)] {
+                let mut expected = imageproc::morphology::dilate(&m, Norm::LInf, radius);
+                if boundary_only {
+                    let inner = imageproc::morphology::erode(&m, Norm::LInf, radius);
+                    for (b, i) in expected.iter_mut().zip(inner.iter()) {
+                        if *i > 0 {
+                            *b = 0;
+                        }
+                    }
+                }
+                let mut band = GrayImage::new(3, 3);
+                silhouette_band_into(&m, radius, boundary_only, &mut band);
+                assert_eq!(
+                    band, expected,
+                    "{boxes:?} r {radius} boundary {boundary_only}"
+                );
+                // Reusing the buffer gives the same.
+                silhouette_band_into(&m, radius, boundary_only, &mut band);
+                assert_eq!(band, expected);
+            }
+        }
     }
 }

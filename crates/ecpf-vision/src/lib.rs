@@ -12,6 +12,7 @@ mod points;
 mod pose;
 mod raster;
 mod shape_context;
+mod shapeme;
 mod tps;
 mod tracker;
 
@@ -27,7 +28,9 @@ pub use exemplar::{
     EXEMPLAR_FORMAT_VERSION, EXEMPLAR_MAGIC, Exemplar, ExemplarSet, ExemplarView,
     MAX_EXEMPLAR_POINTS,
 };
-pub use likelihood::{ImageLikelihood, LikelihoodParams, LikelihoodTerms, ViewObservation};
+pub use likelihood::{
+    ImageLikelihood, LikelihoodParams, LikelihoodScratch, LikelihoodTerms, ViewObservation,
+};
 pub use points::EdgePoint;
 pub use pose::{
     DEFAULT_ANKLE_HEIGHT_M, DEFAULT_PRIOR_COST_TOLERANCE, GROUND_AGREEMENT, PoseEstimate,
@@ -38,5 +41,6 @@ pub use raster::{
     RenderBuffers, body_cylinders, contour_lines,
 };
 pub use shape_context::*;
+pub use shapeme::{MAX_TRAINING_DESCRIPTORS, ShapemeCodebook, chi_squared};
 pub use tps::ThinPlateSpline;
 pub use tracker::{FilterKind, FrameResult, StepTimes, Tracker, TrackerConfig, ViewInput};

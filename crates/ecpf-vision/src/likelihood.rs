@@ -2,10 +2,14 @@
 //!
 //! For a body state, each cylinder is projected into each camera:
 //! - points sampled every `edge_step_px` along its two occluding contours are looked up in the
-//!   smoothed edge map `p_e`: `SSD_e = mean (1 − p_e)²` (eq. 14);
+//!   smoothed edge map `p_e` (bilinear): `SSD_e = mean (1 − p_e)²` (eq. 14);
 //! - points sampled on a grid of `silhouette_step_px` inside its projection (on the cylinder's
-//!   axial plane facing the camera) are looked up in the foreground mask:
-//!   `SSD_s = mean (1 − p_s)²` (eq. 15);
+//!   axial plane facing the camera) are looked up in the foreground mask (nearest pixel):
+//!   `SSD_s = mean (1 − p_s)²` (eq. 15).
+//!
+//! Only the ends of each contour line and the corners of each axial plane are projected; the
+//! samples are spaced evenly between them in the undistorted image (then distorted when the
+//! lens is), in `f32`. The spacing follows the segment's length in pixels at its nearer end.
 //! - optionally, `uncovered_weight` times the share of foreground sample pixels that no
 //!   projected segment covers, so that a model that shrinks into the silhouette is not favoured.
 //!
@@ -14,7 +18,7 @@
 //! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
 //! (as in the paper and in PARSEC's bodytrack).
 
-use ecpf_core::{BodyModel, BodyState, Camera, Likelihood, Pt2, Real, Vec3};
+use ecpf_core::{BodyModel, BodyState, Camera, Likelihood, Pt2, Pt3, Real, Vec3};
 use image::GrayImage;
 
 use crate::edges::EdgeMap;
@@ -108,6 +112,21 @@ pub struct ViewObservation {
     /// Foreground pixels sampled on a regular grid, for the uncovered term (see
     /// [`ViewObservation::new`]).
     pub foreground_samples: Vec<Pt2>,
+    /// The same samples as a grid, for the uncovered term's per-segment scan.
+    grid: SampleGrid,
+}
+
+/// Foreground samples on the grid `(j · step, i · step)`: which cells are foreground, their
+/// bounding box in cells, and their indices.
+#[derive(Debug, Clone, Default)]
+struct SampleGrid {
+    step: u32,
+    cols: usize,
+    rows: usize,
+    foreground: Vec<bool>,
+    /// Inclusive cell bounds `[col0, col1] × [row0, row1]` of the foreground cells.
+    bounds: (usize, usize, usize, usize),
+    cells: Vec<u32>,
 }
 
 impl ViewObservation {
@@ -115,6 +134,7 @@ impl ViewObservation {
     /// samples for the uncovered term are taken on a grid of `sample_step_px`.
     pub fn new(edges: EdgeMap, foreground: Option<GrayImage>, sample_step_px: u32) -> Result<Self> {
         let mut samples = Vec::new();
+        let mut grid = SampleGrid::default();
         if let Some(mask) = &foreground {
             if (mask.width() as usize, mask.height() as usize) != (edges.width(), edges.height()) {
                 return Err(VisionError::DimensionMismatch {
@@ -124,18 +144,29 @@ impl ViewObservation {
                 });
             }
             let step = sample_step_px.max(1);
-            for y in (0..mask.height()).step_by(step as usize) {
-                for x in (0..mask.width()).step_by(step as usize) {
+            grid.step = step;
+            grid.cols = mask.width().div_ceil(step) as usize;
+            grid.rows = mask.height().div_ceil(step) as usize;
+            grid.foreground = vec![false; grid.cols * grid.rows];
+            let (mut c0, mut c1, mut r0, mut r1) = (usize::MAX, 0, usize::MAX, 0);
+            for (i, y) in (0..mask.height()).step_by(step as usize).enumerate() {
+                for (j, x) in (0..mask.width()).step_by(step as usize).enumerate() {
                     if mask.get_pixel(x, y)[0] > 0 {
                         samples.push(Pt2::new(x as Real, y as Real));
+                        let cell = i * grid.cols + j;
+                        grid.foreground[cell] = true;
+                        grid.cells.push(cell as u32);
+                        (c0, c1, r0, r1) = (c0.min(j), c1.max(j), r0.min(i), r1.max(i));
                     }
                 }
             }
+            grid.bounds = (c0, c1, r0, r1);
         }
         Ok(Self {
             edges,
             foreground,
             foreground_samples: samples,
+            grid,
         })
     }
 }
@@ -161,27 +192,64 @@ pub struct ImageLikelihood {
     params: LikelihoodParams,
 }
 
-/// A projected cylinder in one camera, for the uncovered-foreground test: a 2D capsule.
+/// A projected cylinder in one camera, for the uncovered-foreground test: a 2D capsule, px.
 #[derive(Debug, Clone, Copy, Default)]
 struct Capsule {
-    a: Pt2,
-    b: Pt2,
-    radius_px: Real,
+    a: [f32; 2],
+    b: [f32; 2],
+    radius_px: f32,
 }
 
 impl Capsule {
-    #[inline]
-    fn contains(&self, p: &Pt2) -> bool {
-        let ab = self.b - self.a;
-        let ap = p - self.a;
-        let len2 = ab.norm_squared();
-        let t = if len2 > 0.0 {
-            (ap.dot(&ab) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
+    /// Marks in `covered` the foreground cells of `grid` inside the capsule, scanning only
+    /// the cells of its bounding box.
+    fn cover(&self, grid: &SampleGrid, covered: &mut [bool]) {
+        let step = grid.step as f32;
+        let r = self.radius_px;
+        let (c0, c1, r0, r1) = grid.bounds;
+        let lo = |v: f32, min: usize| ((v / step).ceil().max(0.0) as usize).max(min);
+        let hi = |v: f32, max: usize| {
+            if v < 0.0 {
+                None
+            } else {
+                Some(((v / step).floor() as usize).min(max))
+            }
         };
-        (ap - ab * t).norm_squared() <= self.radius_px * self.radius_px
+        let (Some(j1), Some(i1)) = (
+            hi(self.a[0].max(self.b[0]) + r, c1),
+            hi(self.a[1].max(self.b[1]) + r, r1),
+        ) else {
+            return;
+        };
+        let j0 = lo(self.a[0].min(self.b[0]) - r, c0);
+        let i0 = lo(self.a[1].min(self.b[1]) - r, r0);
+        let ab = [self.b[0] - self.a[0], self.b[1] - self.a[1]];
+        let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+        let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
+        let r2 = r * r;
+        for i in i0..=i1 {
+            let y = i as f32 * step - self.a[1];
+            let row = i * grid.cols;
+            for j in j0..=j1 {
+                let cell = row + j;
+                if !grid.foreground[cell] || covered[cell] {
+                    continue;
+                }
+                let x = j as f32 * step - self.a[0];
+                let t = ((x * ab[0] + y * ab[1]) * inv_len2).clamp(0.0, 1.0);
+                let (dx, dy) = (x - ab[0] * t, y - ab[1] * t);
+                if dx * dx + dy * dy <= r2 {
+                    covered[cell] = true;
+                }
+            }
+        }
     }
+}
+
+/// Reusable buffers of one likelihood evaluation (the uncovered term's coverage grid).
+#[derive(Debug, Clone, Default)]
+pub struct LikelihoodScratch {
+    covered: Vec<bool>,
 }
 
 impl ImageLikelihood {
@@ -216,10 +284,20 @@ impl ImageLikelihood {
     /// The three terms for `state` on `views` (one per camera; extra views are ignored,
     /// missing ones skip their camera).
     pub fn terms(&self, state: &BodyState, views: &[ViewObservation]) -> LikelihoodTerms {
+        self.terms_with(state, views, &mut LikelihoodScratch::default())
+    }
+
+    /// [`ImageLikelihood::terms`] with reusable buffers.
+    pub fn terms_with(
+        &self,
+        state: &BodyState,
+        views: &[ViewObservation],
+        scratch: &mut LikelihoodScratch,
+    ) -> LikelihoodTerms {
         let cylinders = body_cylinders(&self.model, state);
         let mut terms = LikelihoodTerms::default();
         for (camera, view) in self.cameras.iter().zip(views) {
-            let t = self.camera_terms(camera, &cylinders, view);
+            let t = self.camera_terms(camera, &cylinders, view, scratch);
             terms.edge += t.edge;
             terms.silhouette += t.silhouette;
             terms.uncovered += t.uncovered;
@@ -232,15 +310,18 @@ impl ImageLikelihood {
         camera: &Camera,
         cylinders: &[Cylinder],
         view: &ViewObservation,
+        scratch: &mut LikelihoodScratch,
     ) -> LikelihoodTerms {
         let p = &self.params;
         let center = camera.center_in_world();
         let f = camera.intrinsics().fx.max(camera.intrinsics().fy);
-        let (mut edge_sum, mut edge_n) = (0.0, 0usize);
-        let (mut sil_sum, mut sil_n) = (0.0, 0usize);
+        let pinhole = Pinhole::of(camera);
+        let mut sums = SampleSums::default();
         let mut capsules = [Capsule::default(); ecpf_core::SEGMENT_COUNT];
         let mut capsule_count = 0;
         let mask = view.foreground.as_ref();
+        let uncovered_term =
+            mask.is_some() && p.uncovered_weight > 0.0 && !view.foreground_samples.is_empty();
         for cylinder in cylinders {
             let Some(lines) = contour_lines(cylinder, &center) else {
                 continue;
@@ -250,70 +331,87 @@ impl ImageLikelihood {
             let depth = a_cam.z.min(b_cam.z);
             if depth <= 1e-3 {
                 // Behind or at the camera: every sample is unobservable.
-                edge_n += 2;
-                sil_n += 1;
+                sums.edge_n += 2;
+                sums.sil_n += 1;
                 continue;
             }
             let length_px = f * cylinder.length_m() / depth;
             let n_edge =
                 ((length_px / p.edge_step_px).ceil() as usize).clamp(2, p.max_samples_per_segment);
-            // The camera transform is affine, so points interpolated between camera-frame
-            // endpoints are the camera-frame images of the interpolated world points.
-            for (a, b) in [lines.first, lines.second] {
-                let a = camera.to_camera(&a);
-                let ab = camera.to_camera(&b) - a;
-                for k in 0..n_edge {
-                    let s = (k as Real + 0.5) / n_edge as Real;
-                    let value = camera
-                        .project_camera_point(&(a + ab * s))
-                        .map_or(0.0, |px| {
-                            view.edges.sample(px.x as f32, px.y as f32) as Real
-                        });
-                    let miss = 1.0 - value;
-                    edge_sum += miss * miss;
-                    edge_n += 1;
-                }
-            }
             let radius_px = f * cylinder.radius_m / depth;
-            if let (Some(a_px), Some(b_px)) = (
+            let across: Vec3 =
+                camera.camera_from_world().rotation * (lines.across * cylinder.radius_m);
+            let (n_along, n_across) = if mask.is_some() {
+                (
+                    ((length_px / p.silhouette_step_px).ceil() as usize)
+                        .clamp(1, p.max_samples_per_segment),
+                    ((2.0 * radius_px / p.silhouette_step_px).ceil() as usize).clamp(1, 8),
+                )
+            } else {
+                (0, 0)
+            };
+            // Samples are spaced evenly in the undistorted image: along each projected contour
+            // line, and on a grid over the projected axial plane facing the camera (corners
+            // at the axis ends ± the width direction).
+            let ends = [
+                camera.to_camera(&lines.first.0),
+                camera.to_camera(&lines.first.1),
+                camera.to_camera(&lines.second.0),
+                camera.to_camera(&lines.second.1),
+                a_cam - across,
+                a_cam + across,
+                b_cam - across,
+                b_cam + across,
+            ];
+            let Some(ends) = pinhole.normalise_all(&ends) else {
+                // A corner at or behind the camera plane while the axis is in front: every
+                // sample of this segment reads nothing.
+                sums.edge_n += 2 * n_edge;
+                sums.sil_n += n_along * n_across;
+                continue;
+            };
+            for (a, b) in [(ends[0], ends[1]), (ends[2], ends[3])] {
+                let step = [(b[0] - a[0]) / n_edge as f32, (b[1] - a[1]) / n_edge as f32];
+                for k in 0..n_edge {
+                    let t = k as f32 + 0.5;
+                    let (x, y) = pinhole.pixel(a[0] + step[0] * t, a[1] + step[1] * t);
+                    let miss = 1.0 - view.edges.sample(x, y);
+                    sums.edge += miss * miss;
+                }
+                sums.edge_n += n_edge;
+            }
+            if let (true, Some(a_px), Some(b_px)) = (
+                uncovered_term,
                 camera.project_camera_point(&a_cam),
                 camera.project_camera_point(&b_cam),
             ) && capsule_count < capsules.len()
             {
                 capsules[capsule_count] = Capsule {
-                    a: a_px,
-                    b: b_px,
-                    radius_px,
+                    a: [a_px.x as f32, a_px.y as f32],
+                    b: [b_px.x as f32, b_px.y as f32],
+                    radius_px: radius_px as f32,
                 };
                 capsule_count += 1;
             }
             if let Some(mask) = mask {
-                // A grid on the axial plane facing the camera: along the axis and across it.
-                let n_along = ((length_px / p.silhouette_step_px).ceil() as usize)
-                    .clamp(1, p.max_samples_per_segment);
-                let n_across =
-                    ((2.0 * radius_px / p.silhouette_step_px).ceil() as usize).clamp(1, 8);
-                let across: Vec3 =
-                    camera.camera_from_world().rotation * (lines.across * cylinder.radius_m);
-                let axis = b_cam - a_cam;
+                let [a0, a1, b0, b1] = [ends[4], ends[5], ends[6], ends[7]];
                 for i in 0..n_along {
-                    let s = (i as Real + 0.5) / n_along as Real;
-                    let on_axis = a_cam + axis * s;
+                    let s = (i as f32 + 0.5) / n_along as f32;
+                    let lo = [a0[0] + (b0[0] - a0[0]) * s, a0[1] + (b0[1] - a0[1]) * s];
+                    let hi = [a1[0] + (b1[0] - a1[0]) * s, a1[1] + (b1[1] - a1[1]) * s];
                     for j in 0..n_across {
-                        let c = (j as Real + 0.5) / n_across as Real * 2.0 - 1.0;
-                        let inside = camera
-                            .project_camera_point(&(on_axis + across * c))
-                            .map_or(0.0, |px| mask_value(mask, &px));
-                        let miss = 1.0 - inside;
-                        sil_sum += miss * miss;
-                        sil_n += 1;
+                        let c = (j as f32 + 0.5) / n_across as f32;
+                        let (x, y) =
+                            pinhole.pixel(lo[0] + (hi[0] - lo[0]) * c, lo[1] + (hi[1] - lo[1]) * c);
+                        sums.sil_miss += u32::from(!mask_is_set(mask, x, y));
                     }
                 }
+                sums.sil_n += n_along * n_across;
             }
         }
         let mut terms = LikelihoodTerms {
-            edge: if edge_n > 0 {
-                edge_sum / edge_n as Real
+            edge: if sums.edge_n > 0 {
+                Real::from(sums.edge) / sums.edge_n as Real
             } else {
                 1.0
             },
@@ -321,17 +419,23 @@ impl ImageLikelihood {
             uncovered: 0.0,
         };
         if mask.is_some() {
-            terms.silhouette = if sil_n > 0 {
-                sil_sum / sil_n as Real
+            // A silhouette sample is 0 or 1, so (1 − p_s)² is 1 exactly on a miss.
+            terms.silhouette = if sums.sil_n > 0 {
+                Real::from(sums.sil_miss) / sums.sil_n as Real
             } else {
                 1.0
             };
-            if p.uncovered_weight > 0.0 && !view.foreground_samples.is_empty() {
-                let covered_caps = &capsules[..capsule_count];
-                let uncovered = view
-                    .foreground_samples
+            if uncovered_term {
+                let grid = &view.grid;
+                scratch.covered.clear();
+                scratch.covered.resize(grid.foreground.len(), false);
+                for c in &capsules[..capsule_count] {
+                    c.cover(grid, &mut scratch.covered);
+                }
+                let uncovered = grid
+                    .cells
                     .iter()
-                    .filter(|q| !covered_caps.iter().any(|c| c.contains(q)))
+                    .filter(|&&cell| !scratch.covered[cell as usize])
                     .count();
                 terms.uncovered = uncovered as Real / view.foreground_samples.len() as Real;
             }
@@ -340,27 +444,91 @@ impl ImageLikelihood {
     }
 }
 
-/// 1 where the mask is set at the nearest pixel, 0 elsewhere (and outside the image).
+/// Running sums of one camera's samples.
+#[derive(Debug, Default)]
+struct SampleSums {
+    edge: f32,
+    edge_n: usize,
+    sil_miss: u32,
+    sil_n: usize,
+}
+
+/// A camera's projection from normalised image coordinates to pixels, in `f32` for the
+/// sampling loops.
+#[derive(Debug, Clone, Copy)]
+struct Pinhole {
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+    /// The lens distortion, when it is not zero.
+    distortion: Option<ecpf_core::Distortion>,
+}
+
+impl Pinhole {
+    fn of(camera: &Camera) -> Self {
+        let k = camera.intrinsics();
+        let d = camera.distortion();
+        Self {
+            fx: k.fx as f32,
+            fy: k.fy as f32,
+            cx: k.cx as f32,
+            cy: k.cy as f32,
+            distortion: (!d.is_zero()).then_some(*d),
+        }
+    }
+
+    /// Normalised image coordinates `(X/Z, Y/Z)` of camera-frame points, or `None` if one is
+    /// not in front of the camera.
+    #[inline]
+    fn normalise_all<const N: usize>(&self, points: &[Pt3; N]) -> Option<[[f32; 2]; N]> {
+        let mut out = [[0.0f32; 2]; N];
+        for (o, p) in out.iter_mut().zip(points) {
+            if p.z.is_nan() || p.z <= ecpf_core::MIN_DEPTH_M {
+                return None;
+            }
+            *o = [(p.x / p.z) as f32, (p.y / p.z) as f32];
+        }
+        Some(out)
+    }
+
+    /// The pixel of normalised image coordinates (distorted when the lens is).
+    #[inline]
+    fn pixel(&self, x: f32, y: f32) -> (f32, f32) {
+        let (x, y) = match &self.distortion {
+            None => (x, y),
+            Some(d) => {
+                let (xd, yd) = d.distort(Real::from(x), Real::from(y));
+                (xd as f32, yd as f32)
+            }
+        };
+        (self.fx * x + self.cx, self.fy * y + self.cy)
+    }
+}
+
+/// Whether the mask is set at the pixel nearest to `(x, y)` (pixel centres at integers, so the
+/// image spans `[-0.5, size - 0.5)`); false outside the image and for NaN.
 #[inline]
-fn mask_value(mask: &GrayImage, px: &Pt2) -> Real {
-    let x = px.x.round();
-    let y = px.y.round();
-    if x < 0.0 || y < 0.0 || x >= mask.width() as Real || y >= mask.height() as Real {
-        return 0.0;
+fn mask_is_set(mask: &GrayImage, x: f32, y: f32) -> bool {
+    let (xr, yr) = (x + 0.5, y + 0.5);
+    if !(xr >= 0.0 && yr >= 0.0 && xr < mask.width() as f32 && yr < mask.height() as f32) {
+        return false;
     }
-    if mask.get_pixel(x as u32, y as u32)[0] > 0 {
-        1.0
-    } else {
-        0.0
-    }
+    let i = yr as usize * mask.width() as usize + xr as usize;
+    mask.as_raw().get(i).is_some_and(|&v| v > 0)
 }
 
 impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
     type Observation = [ViewObservation];
-    type Scratch = ();
+    type Scratch = LikelihoodScratch;
 
-    fn log_likelihood(&self, state: &BodyState, views: &[ViewObservation], _: &mut ()) -> Real {
-        let t = self.terms(state, views);
+    fn log_likelihood(
+        &self,
+        state: &BodyState,
+        views: &[ViewObservation],
+        scratch: &mut LikelihoodScratch,
+    ) -> Real {
+        let t = self.terms_with(state, views, scratch);
         let p = &self.params;
         -p.scale
             * (p.edge_weight * t.edge

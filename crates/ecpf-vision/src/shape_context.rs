@@ -819,6 +819,12 @@ impl ShapeContexts {
         &self.data
     }
 
+    /// All bin norms: `len() × bins()` contiguous `f32`, the Euclidean norm of each bin vector
+    /// of [`ShapeContexts::data`].
+    pub fn norms(&self) -> &[f32] {
+        &self.norms
+    }
+
     /// Descriptor of point `i`: `bins() × 2` values `[x0, y0, x1, y1, …]`, or `None` if
     /// `i ≥ len()`.
     pub fn descriptor(&self, i: usize) -> Option<&[f32]> {
@@ -850,7 +856,7 @@ impl ShapeContexts {
 
     /// Errors unless `self` and `other` use the same bin layout.
     /// An empty side is compatible with anything (it has no descriptors to compare).
-    fn check_compatible(&self, other: &ShapeContexts, what: &'static str) -> Result<()> {
+    pub(crate) fn check_compatible(&self, other: &ShapeContexts, what: &'static str) -> Result<()> {
         if self.n == 0 || other.n == 0 {
             return Ok(());
         }
@@ -967,7 +973,7 @@ const LANES: usize = 8;
 /// norm far above 1e-31). Exactly symmetric in its two descriptors (same operations in the
 /// same order). Written as plain loops over fixed-size chunks so that it vectorises.
 #[inline]
-fn descriptor_cost(a: &[f32], an: &[f32], b: &[f32], bn: &[f32]) -> f32 {
+pub(crate) fn descriptor_cost(a: &[f32], an: &[f32], b: &[f32], bn: &[f32]) -> f32 {
     let mut acc = [0.0f32; 2 * LANES];
     let mut a_it = a.chunks_exact(2 * LANES);
     let mut b_it = b.chunks_exact(2 * LANES);

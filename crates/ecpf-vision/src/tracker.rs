@@ -504,11 +504,39 @@ impl Tracker {
 
     fn joint_spread_mm(&self, mean_joints: &[Pt3; JOINT_COUNT]) -> Option<[Real; JOINT_COUNT]> {
         let set = self.particles()?;
+        // Weighted squared distances summed per fixed chunk of particles, then over chunks in
+        // order: the same result with any number of threads.
+        let chunk_sum = |(states, weights): (&[BodyState], &[Real])| {
+            let mut var = [0.0; JOINT_COUNT];
+            for (x, &w) in states.iter().zip(weights) {
+                let j = self.model.forward_kinematics(x).joints_in_world;
+                for (v, (a, m)) in var.iter_mut().zip(j.iter().zip(mean_joints)) {
+                    *v += w * (a - m).norm_squared();
+                }
+            }
+            var
+        };
+        const CHUNK: usize = 256;
+        #[cfg(feature = "rayon")]
+        let partial: Vec<[Real; JOINT_COUNT]> = {
+            use rayon::prelude::*;
+            set.states
+                .par_chunks(CHUNK)
+                .zip(set.weights.par_chunks(CHUNK))
+                .map(chunk_sum)
+                .collect()
+        };
+        #[cfg(not(feature = "rayon"))]
+        let partial: Vec<[Real; JOINT_COUNT]> = set
+            .states
+            .chunks(CHUNK)
+            .zip(set.weights.chunks(CHUNK))
+            .map(chunk_sum)
+            .collect();
         let mut var = [0.0; JOINT_COUNT];
-        for (x, &w) in set.states.iter().zip(&set.weights) {
-            let j = self.model.forward_kinematics(x).joints_in_world;
-            for (v, (a, m)) in var.iter_mut().zip(j.iter().zip(mean_joints)) {
-                *v += w * (a - m).norm_squared();
+        for p in &partial {
+            for (v, x) in var.iter_mut().zip(p) {
+                *v += x;
             }
         }
         Some(var.map(|v| 1000.0 * v.sqrt()))

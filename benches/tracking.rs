@@ -1,0 +1,203 @@
+//! End-to-end costs on rendered walking frames: the per-frame exemplar estimate (features,
+//! shapeme ranking, representative-shape-context pruning, Kuhn–Munkres matching, transfer,
+//! lifting and IK) against exemplar sets of 100 to 5 000, and one full EC-PF step (edge map,
+//! exemplar estimate, particles) for 100 to 10 000 particles and image sizes from 320×240 to
+//! 1280×960.
+//!
+//! Lives in ecpf-cli's bench targets because it needs the built-in exemplar set and takes.
+//! Sets larger than the built-in 400 are the built-in exemplars repeated with their points
+//! moved by up to ±1 px (a different copy each time): realistic descriptors for timing only.
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use ecpf_core::rng::splitmix64;
+use ecpf_core::{BodyModel, BodyState, Camera, FilterConfig, Intrinsics, Pt3, Real};
+use ecpf_vision::{
+    DEFAULT_SEGMENT_COLORS, Exemplar, ExemplarMatcher, ExemplarSet, FeatureParams, MatchParams,
+    PoseEstimator, Rasterizer, RenderBuffers, Tracker, TrackerConfig, ViewInput, luma_into,
+};
+use image::{DynamicImage, GrayImage, Rgb, RgbImage};
+
+/// Frames of the walk rendered by a `width × height` camera 4.5 m away (the focal length scaled
+/// with the width), gray and silhouette.
+fn frames(
+    model: &BodyModel,
+    (width, height): (u32, u32),
+    count: usize,
+) -> (Camera, Vec<(GrayImage, GrayImage)>) {
+    let take = ecpf_cli::synth::builtin("walk", 1).unwrap();
+    let f = 580.0 * Real::from(width) / 640.0;
+    let k = Intrinsics {
+        fx: f,
+        fy: f,
+        cx: (Real::from(width) - 1.0) / 2.0,
+        cy: (Real::from(height) - 1.0) / 2.0,
+    };
+    let states: Vec<BodyState> = take
+        .states()
+        .iter()
+        .step_by(3)
+        .take(count)
+        .copied()
+        .collect();
+    let middle = states[states.len() / 2];
+    let target = Pt3::new(middle[0], middle[1], 0.9);
+    let camera = Camera::look_at(
+        "bench",
+        width,
+        height,
+        k,
+        Pt3::new(target.x, target.y - 4.5, 1.3),
+        target,
+    )
+    .unwrap();
+    let raster = Rasterizer::new(camera.clone());
+    let background = RgbImage::from_fn(width, height, |x, y| {
+        let v = 90 + ((x * 7 + y * 13) % 53) as u8;
+        Rgb([v, v, v])
+    });
+    let mut buffers = RenderBuffers::new(width, height);
+    let out = states
+        .iter()
+        .map(|s| {
+            raster.render_body_into(model, s, &mut buffers).unwrap();
+            let mut rgb = RgbImage::new(width, height);
+            raster
+                .shade_into(&buffers, &background, &DEFAULT_SEGMENT_COLORS, &mut rgb)
+                .unwrap();
+            let mut gray = GrayImage::new(1, 1);
+            luma_into(&DynamicImage::ImageRgb8(rgb), &mut gray);
+            (gray, buffers.mask.clone())
+        })
+        .collect();
+    (camera, out)
+}
+
+/// The built-in exemplars, repeated with jittered points up to `count`.
+fn exemplar_set(base: &ExemplarSet, count: usize) -> ExemplarSet {
+    let all = base.exemplars();
+    let exemplars: Vec<Exemplar> = (0..count)
+        .map(|i| {
+            let mut e = all[i % all.len()].clone();
+            let copy = (i / all.len()) as u64;
+            if copy > 0 {
+                for (j, p) in e.points.iter_mut().enumerate() {
+                    let h = splitmix64(copy << 32 | j as u64);
+                    p.x_px += ((h & 0xffff) as f32 / 65535.0 - 0.5) * 2.0;
+                    p.y_px += (((h >> 16) & 0xffff) as f32 / 65535.0 - 0.5) * 2.0;
+                }
+            }
+            e
+        })
+        .collect();
+    ExemplarSet::new(*base.params(), exemplars).unwrap()
+}
+
+fn bench_exemplar_estimate(c: &mut Criterion) {
+    let base = ecpf_cli::exemplars::default_exemplar_set().unwrap();
+    let model = BodyModel::default();
+    let (camera, frames) = frames(&model, (644, 484), 16);
+    let mut g = c.benchmark_group("exemplar_estimate");
+    g.sample_size(20);
+    let run = |g: &mut criterion::BenchmarkGroup<'_, _>,
+               id: BenchmarkId,
+               set: ExemplarSet,
+               params: MatchParams| {
+        let matcher = ExemplarMatcher::new(set, params).unwrap();
+        let mut estimator = PoseEstimator::new(matcher, model.clone(), FeatureParams::default());
+        let fallback = BodyState::zeros();
+        let mut k = 0;
+        g.bench_function(id, |b| {
+            b.iter(|| {
+                let (gray, mask) = &frames[k % frames.len()];
+                k += 1;
+                black_box(
+                    estimator
+                        .estimate(gray, Some(mask), &camera, &fallback, Some(&fallback))
+                        .unwrap(),
+                )
+            })
+        });
+    };
+    for count in [100usize, 400, 1000, 5000] {
+        g.throughput(Throughput::Elements(count as u64));
+        let set = exemplar_set(&base, count);
+        run(
+            &mut g,
+            BenchmarkId::new("exemplars", count),
+            set,
+            MatchParams::default(),
+        );
+    }
+    // The same without the shapeme stage: every exemplar ranked by representative shape
+    // contexts.
+    for count in [400usize, 5000] {
+        g.throughput(Throughput::Elements(count as u64));
+        let set = exemplar_set(&base, count);
+        let exact = MatchParams {
+            prefilter: 0,
+            ..MatchParams::default()
+        };
+        run(
+            &mut g,
+            BenchmarkId::new("exemplars_no_shapemes", count),
+            set,
+            exact,
+        );
+    }
+    g.finish();
+}
+
+fn bench_ecpf_step(c: &mut Criterion) {
+    let base = ecpf_cli::exemplars::default_exemplar_set().unwrap();
+    let model = BodyModel::default();
+    let mut g = c.benchmark_group("ecpf_step");
+    g.sample_size(10);
+    let run = |g: &mut criterion::BenchmarkGroup<'_, _>,
+               id: BenchmarkId,
+               size: (u32, u32),
+               particles: usize| {
+        let (camera, frames) = frames(&model, size, 16);
+        let config = TrackerConfig {
+            particles: FilterConfig {
+                particles,
+                ..TrackerConfig::default().particles
+            },
+            ..TrackerConfig::default()
+        };
+        let matcher = ExemplarMatcher::new(base.clone(), MatchParams::default()).unwrap();
+        let mut tracker = Tracker::new(config, model.clone(), vec![camera], Some(matcher)).unwrap();
+        let mut k = 0;
+        g.bench_function(id, |b| {
+            b.iter(|| {
+                let (gray, mask) = &frames[k % frames.len()];
+                k += 1;
+                let views = [ViewInput {
+                    gray,
+                    mask: Some(mask),
+                }];
+                black_box(tracker.step(&views).unwrap())
+            })
+        });
+    };
+    for particles in [100usize, 500, 2000, 10_000] {
+        g.throughput(Throughput::Elements(particles as u64));
+        run(
+            &mut g,
+            BenchmarkId::new("particles", particles),
+            (644, 484),
+            particles,
+        );
+    }
+    for (w, h) in [(320u32, 240u32), (1280, 960)] {
+        g.throughput(Throughput::Elements(u64::from(w) * u64::from(h)));
+        let id = BenchmarkId::new("image_500_particles", format!("{w}x{h}"));
+        run(&mut g, id, (w, h), 500);
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_exemplar_estimate, bench_ecpf_step);
+criterion_main!(benches);
