@@ -852,6 +852,27 @@ fn bad_ground_truth() {
             },
         ),
         take_case(
+            "gt-not-utf8",
+            &["seq/ground_truth.csv: line 4:", "not UTF-8"],
+            move |seq| {
+                let mut bytes = fs::read(gt(seq)).unwrap();
+                let third_row = bytes
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &b)| b == b'\n')
+                    .nth(2)
+                    .unwrap()
+                    .0;
+                bytes[third_row + 3] = 0xff;
+                fs::write(gt(seq), bytes).unwrap();
+            },
+        ),
+        take_case(
+            "gt-empty",
+            &["seq/ground_truth.csv: line 1:", "empty"],
+            move |seq| fs::write(gt(seq), b"").unwrap(),
+        ),
+        take_case(
             "gt-wrong-header",
             &["seq/ground_truth.csv: line 1:", "frame,joint,x,y,z"],
             move |seq| replace_line(&gt(seq), 1, |_| "frame;joint;x;y;z".to_string()),

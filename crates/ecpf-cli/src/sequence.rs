@@ -1261,49 +1261,91 @@ fn check_size(path: &Path, camera: &Camera, index: usize, width: u32, height: u3
 
 /// Reads a ground-truth CSV (`frame,joint,x,y,z`, metres) into a map from frame number to
 /// the 15 joints in format order. Every frame listed must have all 15 joints exactly once.
-/// Errors name the file and the line.
+/// Errors name the file and the line. The file is read line by line, so only the table itself
+/// (about 400 bytes per frame while it is checked) is held, never the whole text.
 pub fn read_ground_truth_csv(path: &Path) -> Result<BTreeMap<i64, Joints>> {
-    let text = read_text(path)?;
-    parse_ground_truth_csv(&text, path)
-}
-
-/// Parses the text of a ground-truth CSV as [`read_ground_truth_csv`] does (which calls this);
-/// `path_for_errors` names the file in every error.
-pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTreeMap<i64, Joints>> {
-    let path = path_for_errors;
-    let at = |line: usize, message: String| SequenceError::Invalid {
+    use std::io::BufRead;
+    let file = fs::File::open(path).map_err(|source| SequenceError::Io {
         path: path.to_path_buf(),
-        location: format!("line {line}"),
-        message,
-    };
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
-    match lines.next() {
-        Some((_, header)) if header.trim_end_matches('\r') == GROUND_TRUTH_HEADER => {}
-        Some((_, header)) => {
-            return Err(at(
-                1,
-                format!("header is `{header}`, expected `{GROUND_TRUTH_HEADER}`"),
-            ));
-        }
-        None => {
-            return Err(at(
-                1,
-                format!("the file is empty; expected the header `{GROUND_TRUTH_HEADER}`"),
-            ));
+        source,
+    })?;
+    let mut table = GroundTruthTable::new(path);
+    for (i, line) in io::BufReader::new(file).lines().enumerate() {
+        match line {
+            Ok(l) => table.row(i + 1, &l)?,
+            Err(e) if e.kind() == io::ErrorKind::InvalidData => {
+                return Err(SequenceError::Invalid {
+                    path: path.to_path_buf(),
+                    location: format!("line {}", i + 1),
+                    message: "is not UTF-8 text".into(),
+                });
+            }
+            Err(source) => {
+                return Err(SequenceError::Io {
+                    path: path.to_path_buf(),
+                    source,
+                });
+            }
         }
     }
-    // Per frame: the line of its first row and each joint with the line it came from.
-    type Rows = (usize, [Option<(Pt3, usize)>; JOINT_COUNT]);
-    let mut frames: BTreeMap<i64, Rows> = BTreeMap::new();
-    for (line, row) in lines {
-        let row = row.trim_end_matches('\r');
+    table.finish()
+}
+
+/// Parses the text of a ground-truth CSV as [`read_ground_truth_csv`] does; `path_for_errors`
+/// names the file in every error.
+pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTreeMap<i64, Joints>> {
+    let mut table = GroundTruthTable::new(path_for_errors);
+    for (i, line) in text.lines().enumerate() {
+        table.row(i + 1, line)?;
+    }
+    table.finish()
+}
+
+/// A ground-truth CSV being read row by row: per frame, its first line, the line of each
+/// joint given so far (0 = not yet) and the joints.
+struct GroundTruthTable<'a> {
+    path: &'a Path,
+    header_seen: bool,
+    frames: BTreeMap<i64, (usize, [usize; JOINT_COUNT], Joints)>,
+}
+
+impl<'a> GroundTruthTable<'a> {
+    fn new(path: &'a Path) -> Self {
+        Self {
+            path,
+            header_seen: false,
+            frames: BTreeMap::new(),
+        }
+    }
+
+    fn at(&self, line: usize, message: String) -> SequenceError {
+        SequenceError::Invalid {
+            path: self.path.to_path_buf(),
+            location: format!("line {line}"),
+            message,
+        }
+    }
+
+    /// Reads line number `line` (from 1).
+    fn row(&mut self, line: usize, text: &str) -> Result<()> {
+        if !self.header_seen {
+            let header = text.strip_prefix('\u{feff}').unwrap_or(text);
+            if header.trim_end_matches('\r') != GROUND_TRUTH_HEADER {
+                return Err(self.at(
+                    1,
+                    format!("header is `{header}`, expected `{GROUND_TRUTH_HEADER}`"),
+                ));
+            }
+            self.header_seen = true;
+            return Ok(());
+        }
+        let row = text.trim_end_matches('\r');
         if row.trim().is_empty() {
-            continue;
+            return Ok(());
         }
         let fields: Vec<&str> = row.split(',').map(str::trim).collect();
         if fields.len() != 5 {
-            return Err(at(
+            return Err(self.at(
                 line,
                 format!(
                     "expected 5 comma-separated fields `{GROUND_TRUTH_HEADER}`, got {}",
@@ -1312,7 +1354,7 @@ pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTre
             ));
         }
         let frame: i64 = fields[0].parse().map_err(|_| {
-            at(
+            self.at(
                 line,
                 format!(
                     "`frame` must be an integer frame number, got `{}`",
@@ -1322,7 +1364,7 @@ pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTre
         })?;
         let joint = Joint::from_name(fields[1]).ok_or_else(|| {
             let names: Vec<&str> = Joint::ALL.iter().map(|j| j.name()).collect();
-            at(
+            self.at(
                 line,
                 format!(
                     "unknown joint `{}`; expected one of {}",
@@ -1335,20 +1377,24 @@ pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTre
         for (k, name) in ["x", "y", "z"].iter().enumerate() {
             let text = fields[2 + k];
             let v: f64 = text.parse().map_err(|_| {
-                at(
+                self.at(
                     line,
                     format!("`{name}` must be a number in metres, got `{text}`"),
                 )
             })?;
             if !v.is_finite() {
-                return Err(at(line, format!("`{name}` must be finite, got `{text}`")));
+                return Err(self.at(line, format!("`{name}` must be finite, got `{text}`")));
             }
             xyz[k] = v;
         }
-        let entry = frames.entry(frame).or_insert((line, [None; JOINT_COUNT]));
-        let slot = &mut entry.1[joint.index()];
-        if let Some((_, first)) = slot {
-            return Err(at(
+        let entry = self.frames.entry(frame).or_insert((
+            line,
+            [0; JOINT_COUNT],
+            [Pt3::origin(); JOINT_COUNT],
+        ));
+        let first = entry.1[joint.index()];
+        if first > 0 {
+            return Err(self.at(
                 line,
                 format!(
                     "duplicate row for frame {frame}, joint `{}` (first given on line {first})",
@@ -1356,35 +1402,43 @@ pub fn parse_ground_truth_csv(text: &str, path_for_errors: &Path) -> Result<BTre
                 ),
             ));
         }
-        *slot = Some((Pt3::new(xyz[0], xyz[1], xyz[2]), line));
+        entry.1[joint.index()] = line;
+        entry.2[joint.index()] = Pt3::new(xyz[0], xyz[1], xyz[2]);
+        Ok(())
     }
-    let mut table = BTreeMap::new();
-    for (frame, (line, joints)) in frames {
-        let missing: Vec<&str> = Joint::ALL
-            .iter()
-            .filter(|j| joints[j.index()].is_none())
-            .map(|j| j.name())
-            .collect();
-        if !missing.is_empty() {
-            return Err(at(
-                line,
-                format!(
-                    "frame {frame} has {} of the {JOINT_COUNT} joints; missing: {} (leave a \
-                     frame out entirely when its motion capture is invalid)",
-                    JOINT_COUNT - missing.len(),
-                    missing.join(", ")
-                ),
+
+    /// The table, once every frame is checked to have all its joints.
+    fn finish(self) -> Result<BTreeMap<i64, Joints>> {
+        if !self.header_seen {
+            return Err(self.at(
+                1,
+                format!("the file is empty; expected the header `{GROUND_TRUTH_HEADER}`"),
             ));
         }
-        let mut out = [Pt3::origin(); JOINT_COUNT];
-        for (o, j) in out.iter_mut().zip(joints) {
-            if let Some((p, _)) = j {
-                *o = p;
+        for (frame, (line, lines, _)) in &self.frames {
+            let missing: Vec<&str> = Joint::ALL
+                .iter()
+                .filter(|j| lines[j.index()] == 0)
+                .map(|j| j.name())
+                .collect();
+            if !missing.is_empty() {
+                return Err(self.at(
+                    *line,
+                    format!(
+                        "frame {frame} has {} of the {JOINT_COUNT} joints; missing: {} (leave a \
+                         frame out entirely when its motion capture is invalid)",
+                        JOINT_COUNT - missing.len(),
+                        missing.join(", ")
+                    ),
+                ));
             }
         }
-        table.insert(frame, out);
+        Ok(self
+            .frames
+            .into_iter()
+            .map(|(frame, (_, _, joints))| (frame, joints))
+            .collect())
     }
-    Ok(table)
 }
 
 /// Options of [`write_sequence`].

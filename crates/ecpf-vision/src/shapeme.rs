@@ -255,15 +255,16 @@ impl ShapemeCodebook {
                 got: format!("{}x{}", contexts.radial_bins(), contexts.angular_bins()),
             });
         }
-        let b = self.bins;
-        let (data, norms) = (contexts.data(), contexts.norms());
-        let weight = 1.0 / contexts.len() as f32;
-        for i in 0..contexts.len() {
-            let c = self.nearest(
-                &data[i * 2 * b..(i + 1) * 2 * b],
-                &norms[i * b..(i + 1) * b],
-            );
-            out[c] += weight;
+        // Counts first (integers, so the order of the parallel assignment does not matter),
+        // then one division each.
+        let nearest = self.assign_all(contexts.data(), contexts.norms(), contexts.len());
+        let mut counts = vec![0u32; self.len()];
+        for c in nearest {
+            counts[c] += 1;
+        }
+        let n = contexts.len() as f32;
+        for (o, &c) in out.iter_mut().zip(&counts) {
+            *o = c as f32 / n;
         }
         Ok(())
     }

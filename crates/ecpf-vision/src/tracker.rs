@@ -238,7 +238,8 @@ pub struct FrameResult {
     pub times: StepTimes,
 }
 
-/// Wall-clock time of one [`Tracker::step`] per stage, s.
+/// Wall-clock time of one [`Tracker::step`] per stage, s. The observations and the exemplar
+/// estimate run side by side (with rayon), so their times overlap.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
 pub struct StepTimes {
     /// The observations: edge maps and silhouette samples of every view.
@@ -360,51 +361,42 @@ impl Tracker {
         Ok(())
     }
 
-    fn observe(&mut self, views: &[ViewInput<'_>]) -> Result<()> {
-        let cameras = self.likelihood.cameras().len();
-        if views.len() < cameras {
-            return Err(VisionError::DimensionMismatch {
-                what: "frame views",
-                expected: format!("{cameras} (one per camera)"),
-                got: views.len().to_string(),
-            });
-        }
-        self.views.clear();
-        for view in views.iter().take(cameras) {
-            let mut edges = EdgeMap::new(view.gray.width() as usize, view.gray.height() as usize);
-            edge_map_into(
-                view.gray,
-                &self.config.edge_map,
-                &mut self.edge_scratch,
-                &mut edges,
-            )?;
-            self.views.push(ViewObservation::new(
-                edges,
-                view.mask.cloned(),
-                self.config.foreground_sample_step_px,
-            )?);
-        }
-        Ok(())
-    }
-
     /// Tracks one frame.
     pub fn step(&mut self, views: &[ViewInput<'_>]) -> Result<FrameResult> {
         self.frames += 1;
-        let t0 = std::time::Instant::now();
-        self.observe(views)?;
-        let t1 = std::time::Instant::now();
-        let camera0 = self.likelihood.cameras()[0].clone();
-        let exemplar = match (&mut self.estimator, views.first()) {
-            (Some(est), Some(v)) => {
-                let prior = self.filter.is_some().then_some(self.previous);
-                est.estimate(v.gray, v.mask, &camera0, &self.previous, prior.as_ref())?
-            }
-            _ => None,
+        let cameras = self.likelihood.cameras();
+        let camera0 = &cameras[0];
+        let prior = self.filter.is_some().then_some(self.previous);
+        let previous = self.previous;
+        // The edge maps and the exemplar estimate need only the frame: they run side by side.
+        let observe = || {
+            let t = std::time::Instant::now();
+            let r = observe_into(
+                &mut self.views,
+                &mut self.edge_scratch,
+                &self.config,
+                cameras.len(),
+                views,
+            );
+            (r, t.elapsed().as_secs_f64())
         };
+        let estimate = || {
+            let t = std::time::Instant::now();
+            let r = match (&mut self.estimator, views.first()) {
+                (Some(est), Some(v)) => {
+                    est.estimate(v.gray, v.mask, camera0, &previous, prior.as_ref())
+                }
+                _ => Ok(None),
+            };
+            (r, t.elapsed().as_secs_f64())
+        };
+        let ((observed, observe_s), (estimated, exemplar_s)) = both(observe, estimate);
+        observed?;
+        let exemplar = estimated?;
         let t2 = std::time::Instant::now();
         let mut times = StepTimes {
-            observe_s: (t1 - t0).as_secs_f64(),
-            exemplar_s: (t2 - t1).as_secs_f64(),
+            observe_s,
+            exemplar_s,
             particles_s: 0.0,
         };
         let has_silhouette = views.first().is_some_and(|v| v.mask.is_some());
@@ -541,6 +533,55 @@ impl Tracker {
         }
         Some(var.map(|v| 1000.0 * v.sqrt()))
     }
+}
+
+/// Runs `a` and `b`, side by side when built with rayon.
+fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    #[cfg(feature = "rayon")]
+    return rayon::join(a, b);
+    #[cfg(not(feature = "rayon"))]
+    (a(), b())
+}
+
+/// The observations of every camera's view into `out`: edge maps and silhouette samples.
+fn observe_into(
+    out: &mut Vec<ViewObservation>,
+    scratch: &mut EdgeScratch,
+    config: &TrackerConfig,
+    cameras: usize,
+    views: &[ViewInput<'_>],
+) -> Result<()> {
+    if views.len() < cameras {
+        return Err(VisionError::DimensionMismatch {
+            what: "frame views",
+            expected: format!("{cameras} (one per camera)"),
+            got: views.len().to_string(),
+        });
+    }
+    // The previous frame's maps are reused as buffers.
+    let mut old: Vec<ViewObservation> = std::mem::take(out);
+    old.reverse();
+    for view in views.iter().take(cameras) {
+        let (mut edges, mut mask) = match old.pop() {
+            Some(o) => (o.edges, o.foreground),
+            None => (EdgeMap::new(0, 0), None),
+        };
+        edge_map_into(view.gray, &config.edge_map, scratch, &mut edges)?;
+        let mask = match (view.mask, mask.take()) {
+            (Some(m), Some(mut buf)) if buf.dimensions() == m.dimensions() => {
+                buf.copy_from_slice(m);
+                Some(buf)
+            }
+            (Some(m), _) => Some(m.clone()),
+            (None, _) => None,
+        };
+        out.push(ViewObservation::new(
+            edges,
+            mask,
+            config.foreground_sample_step_px,
+        )?);
+    }
+    Ok(())
 }
 
 /// The filter exists once the tracker is initialised; this is never reached.
