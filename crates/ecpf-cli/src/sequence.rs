@@ -1262,7 +1262,7 @@ fn check_size(path: &Path, camera: &Camera, index: usize, width: u32, height: u3
 /// Reads a ground-truth CSV (`frame,joint,x,y,z`, metres) into a map from frame number to
 /// the 15 joints in format order. Every frame listed must have all 15 joints exactly once.
 /// Errors name the file and the line. The file is read line by line, so only the table itself
-/// (about 400 bytes per frame while it is checked) is held, never the whole text.
+/// (about 500 bytes per frame while it is checked) is held, never the whole text.
 pub fn read_ground_truth_csv(path: &Path) -> Result<BTreeMap<i64, Joints>> {
     use std::io::BufRead;
     let file = fs::File::open(path).map_err(|source| SequenceError::Io {

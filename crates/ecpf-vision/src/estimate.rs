@@ -159,7 +159,11 @@ fn silhouette_band_into(
     }
     let (w, h) = mask.dimensions();
     let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    for (y, row) in mask.as_raw().chunks_exact(w.max(1) as usize).enumerate() {
+    let rows = mask
+        .as_raw()
+        .chunks_exact(w.max(1) as usize)
+        .take(h as usize);
+    for (y, row) in rows.enumerate() {
         if let (Some(first), Some(last)) = (
             row.iter().position(|&v| v > 0),
             row.iter().rposition(|&v| v > 0),
@@ -195,7 +199,9 @@ fn silhouette_band_into(
 pub struct MatchParams {
     /// Number of exemplars kept by the shapeme ranking for the representative-shape-context
     /// pruning (Mori et al. 2005, §4). 0, or a value at least the set's size, turns the
-    /// shapeme stage off, so that every exemplar is ranked exactly.
+    /// shapeme stage off, so that every exemplar is ranked exactly. With it on, the pruning's
+    /// per-representative normalisation is the mean over the kept exemplars, so its ranking of
+    /// them can differ slightly from the exhaustive one restricted to them.
     pub prefilter: usize,
     /// Number of shapemes in the codebook learned from the exemplar set.
     pub shapemes: usize,
@@ -277,7 +283,7 @@ impl ExemplarMatcher {
         }
         if params.shortlist == 0 || params.representatives == 0 || params.shapemes == 0 {
             return Err(VisionError::InvalidParameter {
-                name: "shortlist",
+                name: "shortlist / representatives / shapemes",
                 value: format!(
                     "{} / {} / {}",
                     params.shortlist, params.representatives, params.shapemes
@@ -559,5 +565,19 @@ mod tests {
                 assert_eq!(band, expected);
             }
         }
+    }
+
+    #[test]
+    fn a_mask_with_an_oversized_buffer_reads_only_its_pixels() {
+        let m = mask(16, 8, &[(4, 2, 6, 5)]);
+        let mut raw = m.as_raw().clone();
+        raw.extend(std::iter::repeat_n(255, 16 * 4));
+        let Some(oversized) = GrayImage::from_raw(16, 8, raw) else {
+            return; // this version of `image` refuses oversized buffers: nothing to check
+        };
+        let (mut a, mut b) = (GrayImage::new(1, 1), GrayImage::new(1, 1));
+        silhouette_band_into(&m, 2, true, &mut a);
+        silhouette_band_into(&oversized, 2, true, &mut b);
+        assert_eq!(a.as_raw()[..16 * 8], b.as_raw()[..16 * 8]);
     }
 }

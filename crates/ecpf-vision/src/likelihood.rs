@@ -5,13 +5,15 @@
 //!   smoothed edge map `p_e` (bilinear): `SSD_e = mean (1 − p_e)²` (eq. 14);
 //! - points sampled on a grid of `silhouette_step_px` inside its projection (on the cylinder's
 //!   axial plane facing the camera) are looked up in the foreground mask (nearest pixel):
-//!   `SSD_s = mean (1 − p_s)²` (eq. 15).
+//!   `SSD_s = mean (1 − p_s)²` (eq. 15);
+//! - optionally, `uncovered_weight` times the share of foreground sample pixels that no
+//!   projected segment covers, so that a model that shrinks into the silhouette is not favoured.
 //!
 //! Only the ends of each contour line and the corners of each axial plane are projected; the
 //! samples are spaced evenly between them in the undistorted image (then distorted when the
-//! lens is), in `f32`. The spacing follows the segment's length in pixels at its nearer end.
-//! - optionally, `uncovered_weight` times the share of foreground sample pixels that no
-//!   projected segment covers, so that a model that shrinks into the silhouette is not favoured.
+//! lens is), in `f32`. The spacing follows the segment's length in pixels at its nearer end. A
+//! segment with a contour end or corner at or behind the camera plane counts all its samples
+//! as misses.
 //!
 //! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered])` (eq. 16 with a temperature); the
 //! APF anneals it further with its own β. Points that fall outside the image read `p = 0`, so a
@@ -107,12 +109,11 @@ pub struct ViewObservation {
     /// The smoothed edge map `p_e`.
     pub edges: EdgeMap,
     /// The foreground mask (0 = background, > 0 = person), or `None` when the frame has no
-    /// silhouette (the silhouette and uncovered terms are then skipped for this camera).
+    /// silhouette (the silhouette and uncovered terms are then skipped for this camera). The
+    /// uncovered term's samples are taken from it by [`ViewObservation::new`]: build a new
+    /// observation for another mask.
     pub foreground: Option<GrayImage>,
-    /// Foreground pixels sampled on a regular grid, for the uncovered term (see
-    /// [`ViewObservation::new`]).
-    pub foreground_samples: Vec<Pt2>,
-    /// The same samples as a grid, for the uncovered term's per-segment scan.
+    /// Foreground pixels sampled on a regular grid, for the uncovered term.
     grid: SampleGrid,
 }
 
@@ -133,7 +134,6 @@ impl ViewObservation {
     /// An observation from an edge map and an optional mask of the same size. Foreground
     /// samples for the uncovered term are taken on a grid of `sample_step_px`.
     pub fn new(edges: EdgeMap, foreground: Option<GrayImage>, sample_step_px: u32) -> Result<Self> {
-        let mut samples = Vec::new();
         let mut grid = SampleGrid::default();
         if let Some(mask) = &foreground {
             if (mask.width() as usize, mask.height() as usize) != (edges.width(), edges.height()) {
@@ -152,7 +152,6 @@ impl ViewObservation {
             for (i, y) in (0..mask.height()).step_by(step as usize).enumerate() {
                 for (j, x) in (0..mask.width()).step_by(step as usize).enumerate() {
                     if mask.get_pixel(x, y)[0] > 0 {
-                        samples.push(Pt2::new(x as Real, y as Real));
                         let cell = i * grid.cols + j;
                         grid.foreground[cell] = true;
                         grid.cells.push(cell as u32);
@@ -165,8 +164,19 @@ impl ViewObservation {
         Ok(Self {
             edges,
             foreground,
-            foreground_samples: samples,
             grid,
+        })
+    }
+
+    /// The foreground pixels sampled for the uncovered term, in row order.
+    pub fn foreground_samples(&self) -> impl Iterator<Item = Pt2> + '_ {
+        let (step, cols) = (self.grid.step as usize, self.grid.cols.max(1));
+        self.grid.cells.iter().map(move |&cell| {
+            let cell = cell as usize;
+            Pt2::new(
+                ((cell % cols) * step) as Real,
+                ((cell / cols) * step) as Real,
+            )
         })
     }
 }
@@ -321,7 +331,7 @@ impl ImageLikelihood {
         let mut capsule_count = 0;
         let mask = view.foreground.as_ref();
         let uncovered_term =
-            mask.is_some() && p.uncovered_weight > 0.0 && !view.foreground_samples.is_empty();
+            mask.is_some() && p.uncovered_weight > 0.0 && !view.grid.cells.is_empty();
         for cylinder in cylinders {
             let Some(lines) = contour_lines(cylinder, &center) else {
                 continue;
@@ -363,9 +373,23 @@ impl ImageLikelihood {
                 b_cam - across,
                 b_cam + across,
             ];
+            if let (true, Some(a_px), Some(b_px)) = (
+                uncovered_term,
+                camera.project_camera_point(&a_cam),
+                camera.project_camera_point(&b_cam),
+            ) && capsule_count < capsules.len()
+            {
+                capsules[capsule_count] = Capsule {
+                    a: [a_px.x as f32, a_px.y as f32],
+                    b: [b_px.x as f32, b_px.y as f32],
+                    radius_px: radius_px as f32,
+                };
+                capsule_count += 1;
+            }
             let Some(ends) = pinhole.normalise_all(&ends) else {
-                // A corner at or behind the camera plane while the axis is in front: every
-                // sample of this segment reads nothing.
+                // A contour end or plane corner at or behind the camera plane while the axis
+                // is in front (a segment reaching past the camera): all of its samples count
+                // as misses.
                 sums.edge_n += 2 * n_edge;
                 sums.sil_n += n_along * n_across;
                 continue;
@@ -379,19 +403,6 @@ impl ImageLikelihood {
                     sums.edge += miss * miss;
                 }
                 sums.edge_n += n_edge;
-            }
-            if let (true, Some(a_px), Some(b_px)) = (
-                uncovered_term,
-                camera.project_camera_point(&a_cam),
-                camera.project_camera_point(&b_cam),
-            ) && capsule_count < capsules.len()
-            {
-                capsules[capsule_count] = Capsule {
-                    a: [a_px.x as f32, a_px.y as f32],
-                    b: [b_px.x as f32, b_px.y as f32],
-                    radius_px: radius_px as f32,
-                };
-                capsule_count += 1;
             }
             if let Some(mask) = mask {
                 let [a0, a1, b0, b1] = [ends[4], ends[5], ends[6], ends[7]];
@@ -437,7 +448,7 @@ impl ImageLikelihood {
                     .iter()
                     .filter(|&&cell| !scratch.covered[cell as usize])
                     .count();
-                terms.uncovered = uncovered as Real / view.foreground_samples.len() as Real;
+                terms.uncovered = uncovered as Real / view.grid.cells.len() as Real;
             }
         }
         terms

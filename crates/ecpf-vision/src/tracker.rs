@@ -568,7 +568,9 @@ fn observe_into(
         };
         edge_map_into(view.gray, &config.edge_map, scratch, &mut edges)?;
         let mask = match (view.mask, mask.take()) {
-            (Some(m), Some(mut buf)) if buf.dimensions() == m.dimensions() => {
+            (Some(m), Some(mut buf))
+                if buf.dimensions() == m.dimensions() && buf.len() == m.len() =>
+            {
                 buf.copy_from_slice(m);
                 Some(buf)
             }
