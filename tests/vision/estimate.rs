@@ -127,7 +127,7 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
             .unwrap()
             .expect("an estimate");
         let e = model.joint_error_mm(&est.state, &truth);
-        // The shapeme prefilter (64 of 144) keeps the exemplar that ranking every exemplar
+        // The shapeme prefilter (32 of 144) keeps the exemplar that ranking every exemplar
         // exactly picks.
         let exact_est = exact_estimator
             .estimate(&gray, Some(&buffers.mask), &cam, &fallback, None)

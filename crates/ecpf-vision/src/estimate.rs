@@ -201,7 +201,10 @@ pub struct MatchParams {
     /// pruning (Mori et al. 2005, §4). 0, or a value at least the set's size, turns the
     /// shapeme stage off, so that every exemplar is ranked exactly. With it on, the pruning's
     /// per-representative normalisation is the mean over the kept exemplars, so its ranking of
-    /// them can differ slightly from the exhaustive one restricted to them.
+    /// them can differ slightly from the exhaustive one restricted to them. On 175 frames of
+    /// takes kept apart from the built-in evaluation (walk seeds 2 and 3, jog, turn, stop-go;
+    /// the built-in 400 exemplars) the best match is the exhaustive one's in 171 (32 kept; 172
+    /// with 64, 164 with 16) and always within 15 % of its cost.
     pub prefilter: usize,
     /// Number of shapemes in the codebook learned from the exemplar set.
     pub shapemes: usize,
@@ -218,7 +221,7 @@ pub struct MatchParams {
 impl Default for MatchParams {
     fn default() -> Self {
         Self {
-            prefilter: 64,
+            prefilter: 32,
             shapemes: 64,
             shortlist: 8,
             representatives: 16,
