@@ -11,7 +11,9 @@ use image::GrayImage;
 use imageproc::distance_transform::Norm;
 
 use crate::assignment::{AssignmentSolver, Matching, match_with_outliers};
-use crate::edges::{CannyParams, EdgeScratch, canny_into, edge_points_into};
+use crate::edges::{
+    CannyParams, EdgeScratch, canny_into, edge_points_in_window_into, edge_points_into,
+};
 use crate::error::{Result, VisionError};
 use crate::exemplar::ExemplarSet;
 use crate::points::EdgePoint;
@@ -97,7 +99,7 @@ pub fn shape_features_into(
         &mut scratch.edges,
         &mut scratch.edge_image,
     )?;
-    let roi = match mask {
+    match mask {
         Some(m) => {
             if m.dimensions() != gray.dimensions() {
                 return Err(VisionError::DimensionMismatch {
@@ -106,22 +108,29 @@ pub fn shape_features_into(
                     got: format!("{}x{}", m.width(), m.height()),
                 });
             }
-            silhouette_band_into(
+            match silhouette_band_into(
                 m,
                 params.roi_dilate_px,
                 params.boundary_only,
                 &mut scratch.band,
-            );
-            Some(&scratch.band)
+            ) {
+                Some(origin) => edge_points_in_window_into(
+                    &scratch.edge_image,
+                    &scratch.edges,
+                    &scratch.band,
+                    origin,
+                    &mut scratch.pixels,
+                )?,
+                None => scratch.pixels.clear(),
+            }
         }
-        None => None,
-    };
-    edge_points_into(
-        &scratch.edge_image,
-        &scratch.edges,
-        roi,
-        &mut scratch.pixels,
-    )?;
+        None => edge_points_into(
+            &scratch.edge_image,
+            &scratch.edges,
+            None,
+            &mut scratch.pixels,
+        )?,
+    }
     if scratch.pixels.len() < 3 {
         return Err(VisionError::Empty {
             what: "edges on the person",
@@ -141,22 +150,17 @@ pub fn shape_features_into(
     )
 }
 
-/// The pixels within `radius_px` (L∞) of the silhouette `mask` into `band` (255 there, 0
-/// elsewhere; resized to the mask), less those deeper than `radius_px` inside it when
-/// `boundary_only`. The morphology runs only on the silhouette's bounding box grown by the
-/// radius, which gives the same result as on the whole image: nothing outside that box is
-/// within reach of a silhouette pixel.
+/// The pixels within `radius_px` (L∞) of the silhouette `mask`, less those deeper than
+/// `radius_px` inside it when `boundary_only`: into `band` (255 there, 0 elsewhere) over the
+/// silhouette's bounding box grown by the radius (clamped to the image), whose origin in the
+/// image is returned; `None` for an empty silhouette. Nothing outside that box is within reach
+/// of a silhouette pixel, so the band is exactly the whole-image morphology's.
 fn silhouette_band_into(
     mask: &GrayImage,
     radius_px: u8,
     boundary_only: bool,
     band: &mut GrayImage,
-) {
-    if band.dimensions() != mask.dimensions() {
-        *band = GrayImage::new(mask.width(), mask.height());
-    } else {
-        band.fill(0);
-    }
+) -> Option<(u32, u32)> {
     let (w, h) = mask.dimensions();
     let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
     let rows = mask
@@ -175,22 +179,22 @@ fn silhouette_band_into(
         }
     }
     if x0 >= x1 || y0 >= y1 {
-        return;
+        return None;
     }
     let r = u32::from(radius_px);
     let (x0, y0) = (x0.saturating_sub(r), y0.saturating_sub(r));
     let (x1, y1) = ((x1 + r).min(w), (y1 + r).min(h));
     let crop = image::imageops::crop_imm(mask, x0, y0, x1 - x0, y1 - y0).to_image();
-    let mut grown = imageproc::morphology::dilate(&crop, Norm::LInf, radius_px);
+    *band = imageproc::morphology::dilate(&crop, Norm::LInf, radius_px);
     if boundary_only {
         let inner = imageproc::morphology::erode(&crop, Norm::LInf, radius_px);
-        for (b, i) in grown.iter_mut().zip(inner.iter()) {
+        for (b, i) in band.iter_mut().zip(inner.iter()) {
             if *i > 0 {
                 *b = 0;
             }
         }
     }
-    image::imageops::replace(band, &grown, i64::from(x0), i64::from(y0));
+    Some((x0, y0))
 }
 
 /// Settings of the exemplar matching.
@@ -558,14 +562,23 @@ mod tests {
                     }
                 }
                 let mut band = GrayImage::new(3, 3);
-                silhouette_band_into(&m, radius, boundary_only, &mut band);
+                let whole = |band: &GrayImage, origin: Option<(u32, u32)>| {
+                    let mut out = GrayImage::new(m.width(), m.height());
+                    if let Some((x, y)) = origin {
+                        image::imageops::replace(&mut out, band, i64::from(x), i64::from(y));
+                    }
+                    out
+                };
+                let origin = silhouette_band_into(&m, radius, boundary_only, &mut band);
+                assert_eq!(origin.is_none(), boxes.is_empty());
                 assert_eq!(
-                    band, expected,
+                    whole(&band, origin),
+                    expected,
                     "{boxes:?} r {radius} boundary {boundary_only}"
                 );
                 // Reusing the buffer gives the same.
-                silhouette_band_into(&m, radius, boundary_only, &mut band);
-                assert_eq!(band, expected);
+                let origin = silhouette_band_into(&m, radius, boundary_only, &mut band);
+                assert_eq!(whole(&band, origin), expected);
             }
         }
     }
@@ -579,8 +592,8 @@ mod tests {
             return; // this version of `image` refuses oversized buffers: nothing to check
         };
         let (mut a, mut b) = (GrayImage::new(1, 1), GrayImage::new(1, 1));
-        silhouette_band_into(&m, 2, true, &mut a);
-        silhouette_band_into(&oversized, 2, true, &mut b);
-        assert_eq!(a.as_raw()[..16 * 8], b.as_raw()[..16 * 8]);
+        let oa = silhouette_band_into(&m, 2, true, &mut a);
+        let ob = silhouette_band_into(&oversized, 2, true, &mut b);
+        assert_eq!((oa, a), (ob, b));
     }
 }
