@@ -1083,14 +1083,15 @@ fn remove_small_components(
     }
 }
 
-/// Floods the background from the border (4-connectivity, the dual of 8-connected foreground);
-/// background not reached is a hole and becomes foreground.
-fn fill_holes(buf: &mut [u8], w: usize, h: usize, scratch: &mut CleanupScratch) {
-    // Bounding box of the foreground: background outside it reaches the border trivially, and
-    // background on its boundary is next to such pixels (or on the border), so seeding the
-    // flood there and staying inside the box is exact.
+/// Inclusive bounding box `(x0, y0, x1, y1)` of the non-zero pixels of the first `h` rows of a
+/// `w`-wide buffer; `None` when there are none.
+pub(crate) fn foreground_bounds(
+    buf: &[u8],
+    w: usize,
+    h: usize,
+) -> Option<(usize, usize, usize, usize)> {
     let (mut x0, mut x1, mut y0, mut y1) = (usize::MAX, 0, usize::MAX, 0);
-    for (y, row) in buf.chunks_exact(w).enumerate() {
+    for (y, row) in buf.chunks_exact(w.max(1)).take(h).enumerate() {
         if let Some(first) = row.iter().position(|p| *p != 0) {
             let last = row.iter().rposition(|p| *p != 0).unwrap_or(first);
             x0 = x0.min(first);
@@ -1099,9 +1100,18 @@ fn fill_holes(buf: &mut [u8], w: usize, h: usize, scratch: &mut CleanupScratch) 
             y1 = y;
         }
     }
-    if x0 == usize::MAX {
+    (x0 != usize::MAX).then_some((x0, y0, x1, y1))
+}
+
+/// Floods the background from the border (4-connectivity, the dual of 8-connected foreground);
+/// background not reached is a hole and becomes foreground.
+fn fill_holes(buf: &mut [u8], w: usize, h: usize, scratch: &mut CleanupScratch) {
+    // Bounding box of the foreground: background outside it reaches the border trivially, and
+    // background on its boundary is next to such pixels (or on the border), so seeding the
+    // flood there and staying inside the box is exact.
+    let Some((x0, y0, x1, y1)) = foreground_bounds(buf, w, h) else {
         return;
-    }
+    };
     debug_assert!(y1 < h);
     let q = &mut scratch.queue;
     q.clear();

@@ -11,6 +11,7 @@ use image::GrayImage;
 use imageproc::distance_transform::Norm;
 
 use crate::assignment::{AssignmentSolver, Matching, match_with_outliers};
+use crate::background::foreground_bounds;
 use crate::edges::{
     CannyParams, EdgeScratch, canny_into, edge_points_in_window_into, edge_points_into,
 };
@@ -162,25 +163,8 @@ fn silhouette_band_into(
     band: &mut GrayImage,
 ) -> Option<(u32, u32)> {
     let (w, h) = mask.dimensions();
-    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-    let rows = mask
-        .as_raw()
-        .chunks_exact(w.max(1) as usize)
-        .take(h as usize);
-    for (y, row) in rows.enumerate() {
-        if let (Some(first), Some(last)) = (
-            row.iter().position(|&v| v > 0),
-            row.iter().rposition(|&v| v > 0),
-        ) {
-            x0 = x0.min(first as u32);
-            x1 = x1.max(first.max(last) as u32 + 1);
-            y0 = y0.min(y as u32);
-            y1 = y as u32 + 1;
-        }
-    }
-    if x0 >= x1 || y0 >= y1 {
-        return None;
-    }
+    let (x0, y0, x1, y1) = foreground_bounds(mask.as_raw(), w as usize, h as usize)?;
+    let (x0, y0, x1, y1) = (x0 as u32, y0 as u32, x1 as u32 + 1, y1 as u32 + 1);
     let r = u32::from(radius_px);
     let (x0, y0) = (x0.saturating_sub(r), y0.saturating_sub(r));
     let (x1, y1) = ((x1 + r).min(w), (y1 + r).min(h));
