@@ -354,7 +354,8 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
             "reprojection_px_cam4",
             "confidence",
             "observed",
-            "initialized"
+            "initialized",
+            "exemplar_error_mm"
         ]
     );
     assert_eq!(rows.len(), 8);

@@ -7,7 +7,7 @@
 //! | --- | --- |
 //! | `joints.csv` | `frame,time_s,joint,x_mm,y_mm,z_mm,std_mm`: each estimated joint in the world frame (mm, z up) and its posterior standard deviation over the particles (mm); frames without an estimate have no rows |
 //! | `pose.csv` | `frame,time_s` and the 25 state values named as in [`ecpf_core::DOF_NAMES`] (m and rad) |
-//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized`; empty cells where there is no ground truth or estimate |
+//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm`; the last is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); empty cells where there is no ground truth or estimate |
 //! | `summary.json` | the [`RunReport`]: identical for identical inputs, seed and threads |
 //! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
 //! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
@@ -215,7 +215,7 @@ impl ResultsWriter {
             .collect();
         errors.write_all(
             format!(
-                "frame,time_s,error_mm,{},confidence,observed,initialized\n",
+                "frame,time_s,error_mm,{},confidence,observed,initialized,exemplar_error_mm\n",
                 camera_columns.join(",")
             )
             .as_bytes(),
@@ -378,14 +378,25 @@ impl FrameSink for ResultsWriter {
         let reprojection: Vec<String> = (0..self.description.cameras.len())
             .map(|k| cell(error.and_then(|e| e.reprojection_px.get(k).copied().flatten())))
             .collect();
+        let exemplar_error_mm = match (&r.exemplar, record.truth) {
+            (Some(e), Some(truth)) => {
+                let joints = record.tracker.model().forward_kinematics(&e.state);
+                Some(crate::metrics::joint_error_mm(
+                    &joints.joints_in_world,
+                    truth,
+                ))
+            }
+            _ => None,
+        };
         files.errors.write_all(
             format!(
-                "{n},{t},{},{},{},{},{}\n",
+                "{n},{t},{},{},{},{},{},{}\n",
                 cell(error.and_then(|e| e.error_mm)),
                 reprojection.join(","),
                 r.confidence,
                 u8::from(r.observed),
-                u8::from(r.initialized)
+                u8::from(r.initialized),
+                cell(exemplar_error_mm)
             )
             .as_bytes(),
         )?;
