@@ -31,7 +31,7 @@ fn gait_pose(phase: Real, heading: Real, x: Real, y: Real) -> BodyState {
     let lowest = joints[ecpf_core::Joint::LAnkle.index()]
         .z
         .min(joints[ecpf_core::Joint::RAnkle.index()].z);
-    s[dof::ROOT_Z] += ecpf_vision::DEFAULT_ANKLE_HEIGHT_M - lowest;
+    s[dof::ROOT_Z] += BodyModel::default().shape().ankle_height_m() - lowest;
     s
 }
 
@@ -99,6 +99,7 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
     let mut buffers = RenderBuffers::new(644, 484);
     let mut rgb = RgbImage::new(644, 484);
     let mut errors = Vec::new();
+    let mut tracked_errors = Vec::new();
     let mut costs = Vec::new();
     // Held apart: phases and headings between the training grid's, and displaced positions.
     for (i, &(phase, heading_deg, x, y)) in [
@@ -145,16 +146,41 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
         );
         errors.push(e);
         costs.push(est.matched.cost);
+        // With the truth as the prior (as when tracking), the front/back choice between the
+        // match and its mirror interpretation keeps the heading.
+        let tracked = estimator
+            .estimate(&gray, Some(&buffers.mask), &cam, &fallback, Some(&truth))
+            .unwrap()
+            .expect("an estimate");
+        let heading_error_deg =
+            ecpf_core::wrap_angle(tracked.state[dof::ROOT_YAW] - truth[dof::ROOT_YAW]).to_degrees();
+        let e_tracked = model.joint_error_mm(&tracked.state, &truth);
+        eprintln!(
+            "  with the prior: mirrored {}, heading off by {heading_error_deg:.0}°, error {e_tracked:.0} mm",
+            tracked.mirrored
+        );
+        assert!(
+            heading_error_deg.abs() < 30.0,
+            "pose {i}: heading off by {heading_error_deg:.0}°"
+        );
+        tracked_errors.push(e_tracked);
     }
+    let tracked_mean = tracked_errors.iter().sum::<Real>() / tracked_errors.len() as Real;
+    eprintln!("with the prior: mean {tracked_mean:.0} mm");
+    assert!(
+        tracked_mean < 150.0,
+        "mean per-frame error with the prior {tracked_mean:.0} mm"
+    );
     let mean = errors.iter().sum::<Real>() / errors.len() as Real;
     eprintln!(
         "per-frame estimate: mean {mean:.0} mm over {} held-apart poses",
         errors.len()
     );
-    // Measured: 94 mm (57–130 mm per pose). What remains is mostly the whole body's depth
-    // (a 1–2 % scale error is 6–12 cm along the line of sight at 5.8 m) and the exemplar grid
-    // (30° of heading, 1/12 of a cycle). A wrong exemplar (mirrored heading, swapped legs) or
-    // scale costs 200 mm and more, so 150 mm separates working from failing.
+    // Measured: 121 mm (68–203 mm per pose), and 99 mm (68–147 mm) with the truth as the
+    // prior, which keeps every heading within 19°. What remains is mostly the exemplar grid
+    // (30° of heading, 1/12 of a cycle) and, without a prior, a stride read with the legs
+    // swapped (pose 1). A wrong exemplar (mirrored heading, swapped legs) or scale costs
+    // 200 mm and more, so 150 mm separates working from failing.
     assert!(mean < 150.0, "mean per-frame error {mean:.0} mm");
 }
 

@@ -176,3 +176,85 @@ fn a_frame_without_silhouette_uses_edges_only_and_invalid_settings_are_refused()
     assert!(ImageLikelihood::new(model.clone(), vec![camera], bad).is_err());
     assert!(ImageLikelihood::new(model, vec![], LikelihoodParams::default()).is_err());
 }
+
+#[test]
+fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
+    let model = BodyModel::default();
+    // A camera above the subject, looking down at the pelvis as a room camera does.
+    let camera = Camera::look_at(
+        "cam1",
+        644,
+        484,
+        *format_camera().intrinsics(),
+        Pt3::new(1.0, -5.5, 1.9),
+        Pt3::new(0.0, 0.0, 0.9),
+    )
+    .unwrap();
+    // The test pose with its lower ankle at the standing ankle height.
+    let mut truth = test_pose();
+    let joints = model.forward_kinematics(&truth).joints_in_world;
+    let lowest = joints[ecpf_core::Joint::LAnkle.index()]
+        .z
+        .min(joints[ecpf_core::Joint::RAnkle.index()].z);
+    truth[ecpf_core::dof::ROOT_Z] += model.shape().ankle_height_m() - lowest;
+    let views = vec![rendered_view(&model, &camera, &truth)];
+    let ground = ecpf_vision::GroundParams {
+        weight: 1.0,
+        ..Default::default()
+    };
+    let with = ImageLikelihood::new(
+        model.clone(),
+        vec![camera.clone()],
+        LikelihoodParams { ground, ..params() },
+    )
+    .unwrap();
+    let without = ImageLikelihood::new(model.clone(), vec![camera.clone()], params()).unwrap();
+    // On the floor the prior costs nothing; off it, it is ½((h − h₀)/σ)² with σ by side.
+    assert!(with.terms(&truth, &views).ground.abs() < 1e-12);
+    for (dz, sigma) in [(0.03, ground.sigma_above_m), (-0.03, ground.sigma_below_m)] {
+        let mut x = truth;
+        x[ecpf_core::dof::ROOT_Z] += dz;
+        let t = with.terms(&x, &views);
+        let expected = 0.5 * (dz / sigma) * (dz / sigma);
+        assert!((t.ground - expected).abs() < 1e-9, "{dz}: {t:?}");
+        assert_eq!(without.terms(&x, &views).ground, 0.0);
+        let drop = with.log_likelihood(&truth, &views, &mut Default::default())
+            - with.log_likelihood(&x, &views, &mut Default::default());
+        let drop_image = without.log_likelihood(&truth, &views, &mut Default::default())
+            - without.log_likelihood(&x, &views, &mut Default::default());
+        assert!((drop - drop_image - expected).abs() < 1e-9);
+    }
+    // Sliding the body along the line of sight through the pelvis, which the image terms
+    // barely feel, lifts or sinks the feet by the ray's descent.
+    let pelvis = Pt3::new(truth[0], truth[1], truth[2]);
+    let ray = (pelvis - camera.center_in_world())
+        .try_normalize(1e-9)
+        .unwrap();
+    assert!(ray.z < -0.05, "the camera looks down on the pelvis");
+    for along in [-0.3, 0.3] {
+        let mut x = truth;
+        for i in 0..3 {
+            x[i] += ray[i] * along;
+        }
+        let dh = along * ray.z;
+        let sigma = if dh < 0.0 {
+            ground.sigma_below_m
+        } else {
+            ground.sigma_above_m
+        };
+        let t = with.terms(&x, &views);
+        assert!(
+            (t.ground - 0.5 * (dh / sigma).powi(2)).abs() < 1e-9,
+            "{along}: {t:?}"
+        );
+    }
+    let bad = LikelihoodParams {
+        ground: ecpf_vision::GroundParams {
+            sigma_below_m: 0.0,
+            ..ground
+        },
+        ..params()
+    };
+    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
+    assert!(err.to_string().contains("ground.sigma_below_m"), "{err}");
+}

@@ -40,7 +40,7 @@
 //! real trunk partly cancels above the waist) are applied at half their clinical amplitude, and
 //! only the pelvic tilt's oscillation about its mean is applied (a constant forward lean takes
 //! the place of the mean anterior tilt). The pelvis is placed vertically so that the lower ankle
-//! stays at [`ANKLE_HEIGHT_FRACTION`] of stature above the ground, which gives the two bumps per
+//! stays at [`ecpf_core::body::ANKLE_HEIGHT_FRACTION`] of stature above the ground, which gives the two bumps per
 //! cycle of the vertical motion (highest at mid-stance, lowest in double support). Without feet
 //! that compass gait dips ≈ 7 cm; walking lifts the dips smoothly (standing in for the heel rise
 //! of terminal stance) to ≈ 5 cm peak to peak, the ±2.5 cm of normal gait, so the trailing ankle
@@ -61,9 +61,6 @@ use crate::error::{Result, SequenceError};
 
 /// Number of samples of a [`GaitCurve`]: 0 %, 2 %, …, 100 % of the cycle.
 pub const CURVE_SAMPLES: usize = 51;
-
-/// Height of the ankle joint above the ground as a fraction of stature (Winter 2009, Fig. 4.1).
-pub const ANKLE_HEIGHT_FRACTION: Real = 0.039;
 
 /// Gravity, m/s², for the float phase of running and the lean into turns.
 const GRAVITY: Real = 9.81;
@@ -737,7 +734,7 @@ fn gait_pose(gait: Gait, phase: Real, scale: Real, arm_swing: Real) -> GaitPose 
 }
 
 /// Generates the motion of `params` for `model`'s body. Every state is within the model's joint
-/// limits; the lower ankle stays at [`ANKLE_HEIGHT_FRACTION`] of stature above the ground
+/// limits; the lower ankle stays at [`ecpf_core::body::ANKLE_HEIGHT_FRACTION`] of stature above the ground
 /// (except in running's float phases and walking's heel rise, when it is higher; never lower).
 ///
 /// The seed varies the gait phase at the first frame, the speed (±5 %), where on the path the
@@ -829,8 +826,7 @@ pub fn generate(params: &MotionParams, model: &BodyModel) -> Result<Trajectory> 
     let shape = model.shape();
     let l = &shape.lengths_m;
     let leg = l.thigh + l.calf;
-    let ankle_height = ANKLE_HEIGHT_FRACTION / (1.0 - ANKLE_HEIGHT_FRACTION)
-        * (l.calf + l.thigh + l.torso + l.head);
+    let ankle_height = shape.ankle_height_m();
 
     let mut states = Vec::with_capacity(n);
     let mut contact_z = Vec::with_capacity(n);

@@ -248,6 +248,26 @@ impl Joint {
     pub const fn index(self) -> usize {
         self as usize
     }
+
+    /// The same joint on the other side of the body (the pelvis, thorax and head are their
+    /// own mirrors).
+    pub const fn mirrored(self) -> Joint {
+        match self {
+            Joint::LShoulder => Joint::RShoulder,
+            Joint::LElbow => Joint::RElbow,
+            Joint::LWrist => Joint::RWrist,
+            Joint::RShoulder => Joint::LShoulder,
+            Joint::RElbow => Joint::LElbow,
+            Joint::RWrist => Joint::LWrist,
+            Joint::LHip => Joint::RHip,
+            Joint::LKnee => Joint::RKnee,
+            Joint::LAnkle => Joint::RAnkle,
+            Joint::RHip => Joint::LHip,
+            Joint::RKnee => Joint::LKnee,
+            Joint::RAnkle => Joint::LAnkle,
+            other => other,
+        }
+    }
 }
 
 /// The ten rigid segments of Fig. 4, each drawn as a cylinder from a proximal to a distal joint.
@@ -414,7 +434,20 @@ impl Default for BodyShape {
     }
 }
 
+/// Height of the ankle joint above the floor as a fraction of stature (Winter, *Biomechanics
+/// and Motor Control of Human Movement*, Wiley, 2009, Fig. 4.1: the lateral malleolus at
+/// 0.039 × stature).
+pub const ANKLE_HEIGHT_FRACTION: Real = 0.039;
+
 impl BodyShape {
+    /// Height of the ankle joint above the floor when standing, m: [`ANKLE_HEIGHT_FRACTION`]
+    /// of the stature, which is the calf, thigh, torso and head lengths plus the ankle height.
+    pub fn ankle_height_m(&self) -> Real {
+        let l = &self.lengths_m;
+        ANKLE_HEIGHT_FRACTION / (1.0 - ANKLE_HEIGHT_FRACTION)
+            * (l.calf + l.thigh + l.torso + l.head)
+    }
+
     /// Checks that every measurement is finite and in a human range (lengths 0.01–2 m,
     /// radii 0.001–1 m). The error names the field, e.g. `body.lengths_m.thigh`.
     pub fn validate(&self) -> Result<()> {

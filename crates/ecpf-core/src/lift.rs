@@ -67,6 +67,14 @@ impl DepthOrder {
         }
     }
 
+    /// The other order.
+    pub fn flipped(self) -> Self {
+        match self {
+            DepthOrder::ChildFarther => DepthOrder::ChildNearer,
+            DepthOrder::ChildNearer => DepthOrder::ChildFarther,
+        }
+    }
+
     fn sign(self) -> Real {
         match self {
             DepthOrder::ChildFarther => 1.0,
@@ -279,6 +287,31 @@ pub fn lift_joints(
     })
 }
 
+/// The mirror interpretation of labelled 2D joints: the same image explained by the body
+/// reflected through the plane at the pelvis facing the camera (the reflective ambiguity of
+/// monocular views: a walker seen from the front and one seen from the back, with the other
+/// leg forward, cast the same outline).
+///
+/// The reflected body is a left-right mirror image, so it is a valid body once its sides are
+/// renamed: joint `j` takes the image position of `j`'s mirror, and every bone takes the
+/// opposite depth order of its mirror bone. Lifting the result gives the reflected skeleton
+/// (exactly under scaled orthography).
+pub fn mirror_interpretation<T: Copy>(
+    joints: &[T; JOINT_COUNT],
+    depth: &[DepthOrder; BONE_COUNT],
+) -> ([T; JOINT_COUNT], [DepthOrder; BONE_COUNT]) {
+    let joints_mirrored = Joint::ALL.map(|j| joints[j.mirrored().index()]);
+    let mut depth_mirrored = *depth;
+    for (d, &(a, b)) in depth_mirrored.iter_mut().zip(&BONES) {
+        let mirror = (a.mirrored(), b.mirrored());
+        // Every bone's mirror is a bone of the tree: mirroring maps the tree onto itself.
+        if let Some(k) = BONES.iter().position(|&bone| bone == mirror) {
+            *d = depth[k].flipped();
+        }
+    }
+    (joints_mirrored, depth_mirrored)
+}
+
 /// The depth labels of a skeleton given in camera coordinates (for building exemplars).
 pub fn depth_orders(joints_in_camera: &[Pt3; JOINT_COUNT]) -> [DepthOrder; BONE_COUNT] {
     BONES.map(|(a, b)| {
@@ -300,5 +333,46 @@ mod tests {
             reached[b.index()] = true;
         }
         assert!(reached.iter().all(|&r| r));
+    }
+
+    #[test]
+    fn every_bone_has_a_mirror_bone() {
+        for (a, b) in BONES {
+            assert!(BONES.contains(&(a.mirrored(), b.mirrored())), "{a:?}-{b:?}");
+        }
+    }
+
+    #[test]
+    fn mirror_interpretation_lifts_to_the_reflected_skeleton() {
+        // A skeleton in camera coordinates with every bone at its length, imaged under
+        // scaled orthography at depth 4 m.
+        let shape = BodyShape::default();
+        let model = crate::BodyModel::new(shape).unwrap();
+        let mut state = crate::BodyState::zeros();
+        for (i, v) in state.iter_mut().enumerate().skip(3) {
+            *v = 0.3 * ((i as Real) * 1.7).sin();
+        }
+        state[crate::body::dof::ROOT_Z] = 4.0;
+        let joints = model.forward_kinematics(&state).joints_in_world;
+        let z_ref = joints[0].z;
+        let s = 1.0 / z_ref;
+        let uv = joints.map(|p| Vec2::new(p.x * s, p.y * s));
+        let depth = depth_orders(&joints);
+        let (uv_m, depth_m) = mirror_interpretation(&uv, &depth);
+        let lifted = lift_joints(&uv_m, &depth_m, &shape, ScaleChoice::Fixed(s)).unwrap();
+        // The reflected skeleton, renamed: joint j is the reflection of j's mirror.
+        for j in Joint::ALL {
+            let p = joints[j.mirrored().index()];
+            let expected_dz = -(p.z - z_ref);
+            let got = lifted.relative_depth_m[j.index()];
+            assert!(
+                (got - expected_dz).abs() < 1e-9,
+                "{j:?}: relative depth {got} instead of {expected_dz}"
+            );
+        }
+        // Twice is the identity.
+        let (uv_2, depth_2) = mirror_interpretation(&uv_m, &depth_m);
+        assert_eq!(uv_2, uv);
+        assert_eq!(depth_2, depth);
     }
 }

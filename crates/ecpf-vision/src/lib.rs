@@ -29,12 +29,13 @@ pub use exemplar::{
     MAX_EXEMPLAR_POINTS,
 };
 pub use likelihood::{
-    ImageLikelihood, LikelihoodParams, LikelihoodScratch, LikelihoodTerms, ViewObservation,
+    GroundParams, ImageLikelihood, LikelihoodParams, LikelihoodScratch, LikelihoodTerms,
+    ViewObservation,
 };
 pub use points::EdgePoint;
 pub use pose::{
-    DEFAULT_ANKLE_HEIGHT_M, DEFAULT_PRIOR_COST_TOLERANCE, GROUND_AGREEMENT, PoseEstimate,
-    PoseEstimator, SCALE_AGREEMENT, render_exemplar, root_aligned_distance,
+    DEFAULT_PRIOR_COST_TOLERANCE, GROUND_AGREEMENT, PoseEstimate, PoseEstimator, SCALE_AGREEMENT,
+    render_exemplar, root_aligned_distance,
 };
 pub use raster::{
     ContourLines, Cylinder, DEFAULT_SEGMENT_COLORS, NO_SEGMENT, Rasterizer, RayTable,

@@ -15,12 +15,27 @@
 //! segment with a contour end or corner at or behind the camera plane counts all its samples
 //! as misses.
 //!
-//! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered])` (eq. 16 with a temperature); the
-//! APF anneals it further with its own β. Points that fall outside the image read `p = 0`, so a
+//! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered]) [− ground]` (eq. 16 with a
+//! temperature); the APF anneals it further with its own β.
+//!
+//! # Floor contact
+//!
+//! One camera sees the body's distance only through its size in the image, which the image
+//! terms barely feel: on the built-in `walk` (camera 0, 5–7 m away, scale 40), shifting the
+//! true pose 20 cm along the line of sight lowers the log-likelihood by 0.6–2.4, turning it by
+//! 10° by 2–8. A person who walks, runs or stands has a foot on the floor, and the
+//! floor is the format's ground plane `z = 0`; so, optionally ([`GroundParams`]), a soft prior
+//! on the height `h` of the lower ankle above it joins the weight:
+//! `ground = weight · ½ ((h − h₀)/σ)²` with `h₀` the body's standing ankle height
+//! ([`ecpf_core::BodyShape::ankle_height_m`]) and `σ` = `sigma_below_m` under it (sinking into
+//! the floor) or `sigma_above_m` over it (the float phase of running, a step up). Seen from
+//! above, a shift along the line of sight moves the feet up or down, so the prior pins the
+//! depth that the images leave loose. It is not an image term: it is counted once, not per
+//! camera. Points that fall outside the image read `p = 0`, so a
 //! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
 //! (as in the paper and in PARSEC's bodytrack).
 
-use ecpf_core::{BodyModel, BodyState, Camera, Likelihood, Pt2, Pt3, Real, Vec3};
+use ecpf_core::{BodyModel, BodyState, Camera, Likelihood, Pt2, Pt3, Real, Segment, Vec3};
 use image::GrayImage;
 
 use crate::edges::EdgeMap;
@@ -45,6 +60,44 @@ pub struct LikelihoodParams {
     pub scale: Real,
     /// Upper bound on samples per segment and term, so near or huge cylinders stay cheap.
     pub max_samples_per_segment: usize,
+    /// The floor-contact prior (off by default, as in the paper).
+    pub ground: GroundParams,
+}
+
+/// The floor-contact prior of the likelihood (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GroundParams {
+    /// Weight of the term (0 turns it off, e.g. for footage whose floor is not at `z = 0`).
+    pub weight: Real,
+    /// Spread of the lower ankle's height under its standing height, m.
+    pub sigma_below_m: Real,
+    /// Spread of the lower ankle's height over its standing height, m.
+    pub sigma_above_m: Real,
+}
+
+impl Default for GroundParams {
+    fn default() -> Self {
+        Self {
+            weight: 0.0,
+            sigma_below_m: 0.03,
+            sigma_above_m: 0.06,
+        }
+    }
+}
+
+impl GroundParams {
+    /// The penalty `weight · ½ ((h − h₀)/σ)²` for the lower ankle at `ankle_height_m` with the
+    /// standing height `standing_m`.
+    pub fn penalty(&self, ankle_height_m: Real, standing_m: Real) -> Real {
+        let d = ankle_height_m - standing_m;
+        let sigma = if d < 0.0 {
+            self.sigma_below_m
+        } else {
+            self.sigma_above_m
+        };
+        self.weight * 0.5 * (d / sigma) * (d / sigma)
+    }
 }
 
 impl Default for LikelihoodParams {
@@ -57,6 +110,7 @@ impl Default for LikelihoodParams {
             uncovered_weight: 0.0,
             scale: 1.0,
             max_samples_per_segment: 64,
+            ground: GroundParams::default(),
         }
     }
 }
@@ -82,6 +136,7 @@ impl LikelihoodParams {
             ("silhouette_weight", self.silhouette_weight),
             ("uncovered_weight", self.uncovered_weight),
             ("scale", self.scale),
+            ("ground.weight", self.ground.weight),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -89,6 +144,18 @@ impl LikelihoodParams {
                     name,
                     value: v.to_string(),
                     expected: "a finite, non-negative number",
+                });
+            }
+        }
+        for (name, v) in [
+            ("ground.sigma_below_m", self.ground.sigma_below_m),
+            ("ground.sigma_above_m", self.ground.sigma_above_m),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(VisionError::InvalidParameter {
+                    name,
+                    value: v.to_string(),
+                    expected: "a finite spread > 0 m",
                 });
             }
         }
@@ -190,6 +257,8 @@ pub struct LikelihoodTerms {
     pub silhouette: Real,
     /// `Σ` uncovered share over cameras.
     pub uncovered: Real,
+    /// The floor-contact penalty, weighted (0 when [`GroundParams::weight`] is 0).
+    pub ground: Real,
 }
 
 /// The §4.3 likelihood over one or more calibrated cameras. It implements
@@ -200,6 +269,8 @@ pub struct ImageLikelihood {
     model: BodyModel,
     cameras: Vec<Camera>,
     params: LikelihoodParams,
+    /// The model's standing ankle height, m (the floor prior's `h₀`).
+    standing_ankle_m: Real,
 }
 
 /// A projected cylinder in one camera, for the uncovered-foreground test: a 2D capsule, px.
@@ -270,6 +341,7 @@ impl ImageLikelihood {
             return Err(VisionError::Empty { what: "cameras" });
         }
         Ok(Self {
+            standing_ankle_m: model.shape().ankle_height_m(),
             model,
             cameras,
             params,
@@ -306,6 +378,11 @@ impl ImageLikelihood {
     ) -> LikelihoodTerms {
         let cylinders = body_cylinders(&self.model, state);
         let mut terms = LikelihoodTerms::default();
+        if self.params.ground.weight > 0.0 {
+            let ankle = |s: Segment| cylinders[s.index()].end_in_world.z;
+            let lower = ankle(Segment::LCalf).min(ankle(Segment::RCalf));
+            terms.ground = self.params.ground.penalty(lower, self.standing_ankle_m);
+        }
         for (camera, view) in self.cameras.iter().zip(views) {
             let t = self.camera_terms(camera, &cylinders, view, scratch);
             terms.edge += t.edge;
@@ -428,6 +505,7 @@ impl ImageLikelihood {
             },
             silhouette: 0.0,
             uncovered: 0.0,
+            ground: 0.0,
         };
         if mask.is_some() {
             // A silhouette sample is 0 or 1, so (1 − p_s)² is 1 exactly on a miss.
@@ -545,5 +623,6 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
             * (p.edge_weight * t.edge
                 + p.silhouette_weight * t.silhouette
                 + p.uncovered_weight * t.uncovered)
+            - t.ground
     }
 }

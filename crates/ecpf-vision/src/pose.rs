@@ -5,15 +5,40 @@
 //!
 //! # The scale
 //!
-//! Taylor lifting needs the scale `s = 1/Z`. Two estimates are made: `s_perp` from the
-//! perpendicular torso/shoulder and torso/hip bones (§4.2.2), and `s_shape` from the size of
-//! the matched shape: the thin-plate spline's affine magnification times the exemplar's pixels
-//! per metre, divided by the frame camera's focal length (the silhouette-size check). `s_perp`
-//! is used when it exists and agrees with `s_shape` within [`SCALE_AGREEMENT`]; otherwise
-//! `s_shape` is used, since the perpendicularity constraint is ill-conditioned when the torso
-//! points at the camera or the transferred joints are noisy.
+//! Taylor lifting needs the scale `s = 1/Z`. Three estimates are made:
+//!
+//! - `s_shape` from the size of the matched shape: the thin-plate spline's affine magnification
+//!   times the exemplar's pixels per metre, divided by the frame camera's focal length (the
+//!   silhouette-size check);
+//! - `s_ground` from the floor, when the camera is calibrated to the format's ground plane
+//!   `z = 0`: each ankle's viewing ray meets the floor at the ankle's standing height at or
+//!   beyond the ankle, the nearer of the two is the foot on the floor, and the pelvis lies
+//!   behind it by the exemplar pose's own pelvis-to-ankle depth offset;
+//! - `s_perp` from the perpendicular torso/shoulder and torso/hip bones (§4.2.2).
+//!
+//! `s_ground` is used when it exists and agrees with `s_shape` within [`GROUND_AGREEMENT`]:
+//! the floor fixes the distance to a few centimetres per pixel of ankle position, while a few
+//! per cent of error in the shape's size is tens of centimetres at 6 m. Otherwise `s_perp` is
+//! used when it agrees with `s_shape` within [`SCALE_AGREEMENT`], and `s_shape` when it does
+//! not, since the perpendicularity constraint is ill-conditioned when the torso points at the
+//! camera or the transferred joints are noisy. On the held-apart walk seed 2 (120 frames, the
+//! estimate alone), putting the floor first took the pelvis's mean error along the line of
+//! sight from 413 mm to 104 mm.
+//!
+//! # Front or back
+//!
+//! One view cannot tell a body from its reflection through the plane at the pelvis facing the
+//! camera: a walker seen from the front with the left leg forward casts the outline and edges
+//! of one seen from the back with the right leg forward, and the matching cost separates the
+//! two by a few per cent at most. So when there is a prior (tracking), every match within the
+//! cost tolerance is lifted twice, as matched and as its
+//! [`mirror_interpretation`](ecpf_core::lift::mirror_interpretation) (sides renamed, depth
+//! orders flipped, the pelvis reflected), and the interpretation nearest the prior wins. The
+//! body cannot turn round between two frames, so the prior carries the heading the track
+//! started with. Without a prior (the first frame of a take without an initial pose) the match
+//! is taken as it is.
 
-use ecpf_core::lift::{ScaleChoice, depth_orders, lift_joints};
+use ecpf_core::lift::{ScaleChoice, depth_orders, lift_joints, mirror_interpretation};
 use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
 use image::{GrayImage, Rgb, RgbImage};
 use nalgebra::{Quaternion, UnitQuaternion};
@@ -30,53 +55,64 @@ use crate::raster::{DEFAULT_SEGMENT_COLORS, Rasterizer, RenderBuffers};
 /// former is trusted.
 pub const SCALE_AGREEMENT: Real = 1.25;
 
-/// Height of the ankle joint above the floor in stance, m (about 4 % of stature).
-pub const DEFAULT_ANKLE_HEIGHT_M: Real = 0.07;
-
 /// Largest ratio between the ground-plane scale and the shape-size scale for which the former
 /// replaces the latter.
 pub const GROUND_AGREEMENT: Real = 1.2;
 
-/// The scale from the floor: the lower transferred ankle stands at `ankle_height_m` above the
-/// world's ground plane (the format's z = 0), so its viewing ray meets that plane at the
-/// ankle's depth; the pelvis depth follows from the ankle's depth offset in a first lift.
-/// `None` when the ray does not descend to the floor in front of the camera.
+/// The scale from the floor. Every ankle is at or above `ankle_height_m` over the world's
+/// ground plane (the format's z = 0), and a camera above the feet sees a raised point on a
+/// descending ray nearer than where the ray meets that height; so each transferred ankle's
+/// ray, cut at that height, bounds the ankle's depth from above, and the pelvis is deeper than
+/// the ankle by the exemplar's own pelvis-to-ankle depth offset. The nearer of the two
+/// bounds is the foot on the floor. (The lower ankle in the image is not always that foot: a
+/// swinging foot passing nearer the camera images lower.) `None` when neither ray descends to
+/// the floor in front of the camera.
 fn ground_scale(
-    matched: &ExemplarMatch,
-    uv: &[Vec2; JOINT_COUNT],
+    joints_px: &[Pt2; JOINT_COUNT],
+    relative_depth_m: &[Real; JOINT_COUNT],
     camera: &Camera,
-    shape: &ecpf_core::BodyShape,
     ankle_height_m: Real,
 ) -> Option<Real> {
     use ecpf_core::Joint;
-    let (l, r) = (Joint::LAnkle.index(), Joint::RAnkle.index());
-    // The lower ankle in the image (larger v) is the one most likely on the floor.
-    let ankle = if matched.joints_px[l].y >= matched.joints_px[r].y {
-        l
-    } else {
-        r
-    };
     let center = camera.center_in_world();
-    let ray = camera.ray_in_world(&matched.joints_px[ankle]);
-    if ray.z >= -1e-6 {
-        return None;
-    }
-    let t = (ankle_height_m - center.z) / ray.z;
-    if t <= 0.0 {
-        return None;
-    }
-    let ankle_in_camera = camera.to_camera(&(center + ray * t));
-    if ankle_in_camera.z <= 0.0 {
-        return None;
-    }
-    let first = lift_joints(
-        uv,
-        &matched.depth,
-        shape,
-        ScaleChoice::Fixed(1.0 / ankle_in_camera.z),
-    )?;
-    let pelvis_z = ankle_in_camera.z - first.relative_depth_m[ankle];
+    let pelvis_z = [Joint::LAnkle, Joint::RAnkle]
+        .into_iter()
+        .filter_map(|ankle| {
+            let ray = camera.ray_in_world(&joints_px[ankle.index()]);
+            if ray.z >= -1e-6 {
+                return None;
+            }
+            let t = (ankle_height_m - center.z) / ray.z;
+            let ankle_z = camera.to_camera(&(center + ray * t)).z;
+            (t > 0.0 && ankle_z > 0.0).then(|| ankle_z - relative_depth_m[ankle.index()])
+        })
+        .reduce(Real::min)?;
     (pelvis_z > 0.0).then(|| 1.0 / pelvis_z)
+}
+
+/// Depth of each joint from the pelvis along the optical axis of the exemplar's camera, m, in
+/// the exemplar's own 3D pose carried to the subject's proportions by `model` (negated and
+/// with sides renamed for the mirror interpretation). The ground-plane scale takes the
+/// pelvis-to-ankle offset from here rather than from Taylor's lift: Taylor's offsets are
+/// square roots of small differences for bones near the image plane, which a few pixels of
+/// transfer error turn into tens of centimetres, while the exemplar's are those of a whole
+/// pose close to the frame's.
+fn exemplar_relative_depth_m(
+    model: &BodyModel,
+    exemplar: &Exemplar,
+    mirrored: bool,
+) -> Option<[Real; JOINT_COUNT]> {
+    let [w, x, y, z] = exemplar.pelvis_in_camera;
+    let camera_from_pelvis = UnitQuaternion::try_new(Quaternion::new(w, x, y, z), 1e-9)?;
+    let skeleton = model.forward_kinematics(&exemplar.pose);
+    let pelvis_from_world = skeleton.world_from_segment[0].rotation.inverse();
+    let joints = &skeleton.joints_in_world;
+    let depth = joints.map(|j| (camera_from_pelvis * (pelvis_from_world * (j - joints[0]))).z);
+    Some(if mirrored {
+        ecpf_core::Joint::ALL.map(|j| -depth[j.mirrored().index()])
+    } else {
+        depth
+    })
 }
 
 /// Matches whose cost is within this fraction above the best compete on nearness to the prior.
@@ -100,6 +136,9 @@ pub struct PoseEstimate {
     pub joints_in_world: [Pt3; JOINT_COUNT],
     /// The exemplar match it came from.
     pub matched: ExemplarMatch,
+    /// Whether the estimate is the match's mirror interpretation (see the module docs)
+    /// rather than the match as it is.
+    pub mirrored: bool,
     /// The scale used for lifting, normalised units per metre (`1/Z`).
     pub scale: Real,
 }
@@ -126,6 +165,7 @@ impl PoseEstimator {
             shape_context: *matcher.set().params(),
             ..features
         };
+        let ankle_height_m = model.shape().ankle_height_m();
         Self {
             matcher,
             model,
@@ -134,12 +174,13 @@ impl PoseEstimator {
             frame: ShapeFeatures::default(),
             candidates: Vec::new(),
             prior_cost_tolerance: DEFAULT_PRIOR_COST_TOLERANCE,
-            ground_ankle_height_m: Some(DEFAULT_ANKLE_HEIGHT_M),
+            ground_ankle_height_m: Some(ankle_height_m),
         }
     }
 
     /// Sets the height of the ankle joint above the floor for the ground-plane scale cue
-    /// (`None` turns the cue off, e.g. for footage where the floor is not at z = 0).
+    /// (default: the body's [`ecpf_core::BodyShape::ankle_height_m`]; `None` turns the cue
+    /// off, e.g. for footage where the floor is not at z = 0).
     pub fn with_ground_ankle_height(mut self, height_m: Option<Real>) -> Self {
         self.ground_ankle_height_m = height_m.filter(|h| h.is_finite());
         self
@@ -197,73 +238,81 @@ impl PoseEstimator {
         let tolerance = best_cost * (1.0 + self.prior_cost_tolerance);
         let mut chosen: Option<(Real, PoseEstimate)> = None;
         let candidates = std::mem::take(&mut self.candidates);
-        for matched in candidates.iter().filter(|m| m.cost <= tolerance) {
-            let Some(estimate) = self.lift(matched, camera, fallback) else {
-                continue;
-            };
-            let distance = match prior {
-                Some(p) => root_aligned_distance(&self.model, &estimate.state, p),
-                None => matched.cost,
-            };
-            if chosen.as_ref().is_none_or(|(d, _)| distance < *d) {
-                chosen = Some((distance, estimate));
-            }
-            if prior.is_none() {
-                break;
+        // With a prior, each match is also read as its mirror image (front for back).
+        let interpretations: &[bool] = if prior.is_some() {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        'matches: for matched in candidates.iter().filter(|m| m.cost <= tolerance) {
+            for &mirrored in interpretations {
+                let Some(estimate) = self.lift(matched, mirrored, camera, fallback) else {
+                    continue;
+                };
+                let distance = match prior {
+                    Some(p) => root_aligned_distance(&self.model, &estimate.state, p),
+                    None => matched.cost,
+                };
+                if chosen.as_ref().is_none_or(|(d, _)| distance < *d) {
+                    chosen = Some((distance, estimate));
+                }
+                if prior.is_none() {
+                    break 'matches;
+                }
             }
         }
         self.candidates = candidates;
         Ok(chosen.map(|(_, e)| e))
     }
 
-    /// Lifts one match to 3D and solves IK.
+    /// Lifts one match, as it is or as its mirror interpretation, to 3D and solves IK.
     fn lift(
         &self,
         matched: &ExemplarMatch,
+        mirrored: bool,
         camera: &Camera,
         fallback: &BodyState,
     ) -> Option<PoseEstimate> {
         let exemplar = &self.matcher.set().exemplars()[matched.exemplar];
-        let uv = matched.joints_px.map(|p| {
+        let (joints_px, depth) = if mirrored {
+            mirror_interpretation(&matched.joints_px, &matched.depth)
+        } else {
+            (matched.joints_px, matched.depth)
+        };
+        let uv = joints_px.map(|p| {
             let (x, y) = camera.undistort_pixel(&p);
             Vec2::new(x, y)
         });
         let k = camera.intrinsics();
         let focal = 0.5 * (k.fx + k.fy);
         let s_shape = matched.tps_scale * exemplar.view.px_per_m() / focal;
-        let perpendicular = lift_joints(
-            &uv,
-            &matched.depth,
-            self.model.shape(),
-            ScaleChoice::Perpendicular,
-        );
-        let s_shape = match self.ground_ankle_height_m {
-            Some(h) => ground_scale(matched, &uv, camera, self.model.shape(), h)
-                .filter(|&g| s_shape > 0.0 && (g / s_shape).max(s_shape / g) <= GROUND_AGREEMENT)
-                .unwrap_or(s_shape),
-            None => s_shape,
+        let agrees = |s: Real, tolerance: Real| {
+            s.is_finite() && s > 0.0 && (s / s_shape).max(s_shape / s) <= tolerance
         };
-        let lifted = match perpendicular {
-            Some(l)
-                if l.scale_source == ecpf_core::lift::ScaleSource::Perpendicular
-                    && s_shape.is_finite()
-                    && s_shape > 0.0
-                    && (l.scale / s_shape).max(s_shape / l.scale) <= SCALE_AGREEMENT =>
-            {
+        let s_ground = self.ground_ankle_height_m.and_then(|h| {
+            let relative = exemplar_relative_depth_m(&self.model, exemplar, mirrored)?;
+            ground_scale(&joints_px, &relative, camera, h)
+        });
+        let fixed = |s: Real| lift_joints(&uv, &depth, self.model.shape(), ScaleChoice::Fixed(s));
+        let lifted = if !(s_shape.is_finite() && s_shape > 0.0) {
+            lift_joints(&uv, &depth, self.model.shape(), ScaleChoice::Perpendicular)
+        } else if let Some(s) = s_ground.filter(|&s| agrees(s, GROUND_AGREEMENT)) {
+            fixed(s)
+        } else {
+            match lift_joints(&uv, &depth, self.model.shape(), ScaleChoice::Perpendicular) {
                 Some(l)
+                    if l.scale_source == ecpf_core::lift::ScaleSource::Perpendicular
+                        && agrees(l.scale, SCALE_AGREEMENT) =>
+                {
+                    Some(l)
+                }
+                _ => fixed(s_shape),
             }
-            _ if s_shape.is_finite() && s_shape > 0.0 => lift_joints(
-                &uv,
-                &matched.depth,
-                self.model.shape(),
-                ScaleChoice::Fixed(s_shape),
-            ),
-            other => other,
         };
         let lifted = lifted?;
         let world_from_camera = camera.world_from_camera();
         let joints_in_world = lifted.joints_in_camera.map(|p| world_from_camera * p);
-        let root = exemplar_root_in_world(exemplar, &uv[0], camera);
+        let root = exemplar_root_in_world(exemplar, mirrored, &uv[0], camera);
         let state =
             self.model
                 .inverse_kinematics_with_root(&joints_in_world, root.as_ref(), fallback)?;
@@ -272,15 +321,23 @@ impl PoseEstimator {
             joints_in_world,
             scale: lifted.scale,
             matched: matched.clone(),
+            mirrored,
         })
     }
 }
 
 /// The exemplar's pelvis orientation carried into the frame's camera: the same orientation
 /// relative to the viewing ray through the pelvis (so a person seen off-axis keeps the
-/// appearance the exemplar had on its ray), as `world_from_pelvis`. `None` for a degenerate
-/// exemplar record.
-fn exemplar_root_in_world(exemplar: &Exemplar, pelvis_uv: &Vec2, camera: &Camera) -> Option<Rot3> {
+/// appearance the exemplar had on its ray), as `world_from_pelvis`. `mirrored`: that of the
+/// mirror interpretation, the pelvis reflected through the plane normal to the ray with its
+/// sides renamed (`S·R·diag(−1, 1, 1)`, `S` the reflection; a rotation again). `None` for a
+/// degenerate exemplar record.
+fn exemplar_root_in_world(
+    exemplar: &Exemplar,
+    mirrored: bool,
+    pelvis_uv: &Vec2,
+    camera: &Camera,
+) -> Option<Rot3> {
     let [w, x, y, z] = exemplar.pelvis_in_camera;
     let q = UnitQuaternion::try_new(Quaternion::new(w, x, y, z), 1e-9)?;
     let [rx, ry, rz] = exemplar.pelvis_ray_in_camera;
@@ -288,6 +345,14 @@ fn exemplar_root_in_world(exemplar: &Exemplar, pelvis_uv: &Vec2, camera: &Camera
     let ray_frame = Vec3::new(pelvis_uv.x, pelvis_uv.y, 1.0).try_normalize(1e-9)?;
     let align = UnitQuaternion::rotation_between(&ray_exemplar, &ray_frame)
         .unwrap_or_else(UnitQuaternion::identity);
+    let q = if mirrored {
+        let reflect = nalgebra::Matrix3::identity() - 2.0 * ray_exemplar * ray_exemplar.transpose();
+        let rename = nalgebra::Matrix3::from_diagonal(&Vec3::new(-1.0, 1.0, 1.0));
+        let m = reflect * q.to_rotation_matrix().matrix() * rename;
+        UnitQuaternion::from_rotation_matrix(&Rot3::from_matrix_unchecked(m))
+    } else {
+        q
+    };
     let camera_from_pelvis = align * q;
     let world_from_pelvis = camera.camera_from_world().rotation.inverse() * camera_from_pelvis;
     Some(world_from_pelvis.to_rotation_matrix())

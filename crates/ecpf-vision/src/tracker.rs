@@ -31,7 +31,7 @@ use image::GrayImage;
 use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
-use crate::likelihood::{ImageLikelihood, LikelihoodParams, ViewObservation};
+use crate::likelihood::{GroundParams, ImageLikelihood, LikelihoodParams, ViewObservation};
 use crate::pose::{PoseEstimate, PoseEstimator};
 
 /// Which filter runs.
@@ -93,8 +93,9 @@ pub struct TrackerConfig {
     /// Mean log-likelihood per camera below which the track counts as lost (the likelihood
     /// sums its terms over the cameras, so the threshold is this times the camera count).
     pub lost_log_likelihood: Real,
-    /// Share in `[0, 1]` of the exemplar's root-translation move that EC-PF applies (the joint
-    /// angles and the root rotation follow the exemplar fully, scaled by the confidence).
+    /// Share in `[0, 1]` of the exemplar's root-translation move along camera 0's line of sight
+    /// through the pelvis that EC-PF applies (the move across it, the joint angles and the root
+    /// rotation follow the exemplar fully, scaled by the confidence).
     pub translation_trust: Real,
 }
 
@@ -121,6 +122,10 @@ impl Default for TrackerConfig {
             likelihood: LikelihoodParams {
                 uncovered_weight: 1.0,
                 scale: 40.0,
+                ground: GroundParams {
+                    weight: 1.0,
+                    ..GroundParams::default()
+                },
                 ..LikelihoodParams::default()
             },
             edge_map: EdgeMapParams {
@@ -368,6 +373,7 @@ impl Tracker {
         let camera0 = &cameras[0];
         let prior = self.filter.is_some().then_some(self.previous);
         let previous = self.previous;
+        let camera0_center = camera0.center_in_world();
         // The edge maps and the exemplar estimate need only the frame: they run side by side.
         let observe = || {
             let t = std::time::Instant::now();
@@ -448,11 +454,23 @@ impl Tracker {
                     );
                     let mut transition = transition;
                     // The exemplar's absolute depth is its least reliable part (a few percent
-                    // of scale error is tens of centimetres along the line of sight), so the
-                    // root translation follows it only partly.
-                    let trust = self.config.translation_trust;
-                    for i in 0..3 {
-                        transition.drift[i] *= trust;
+                    // of scale error is tens of centimetres along the line of sight), while
+                    // its place across the line of sight is as good as the matched joints: the
+                    // root translation follows the exemplar fully across camera 0's viewing
+                    // ray through the pelvis and only partly along it.
+                    let pelvis =
+                        ecpf_core::Pt3::new(self.previous[0], self.previous[1], self.previous[2]);
+                    if let Some(ray) = (pelvis - camera0_center).try_normalize(1e-9) {
+                        let root_move = ecpf_core::Vec3::new(
+                            transition.drift[0],
+                            transition.drift[1],
+                            transition.drift[2],
+                        );
+                        let along = ray * root_move.dot(&ray);
+                        let trusted = root_move - along * (1.0 - self.config.translation_trust);
+                        for (i, v) in trusted.iter().enumerate() {
+                            transition.drift[i] = *v;
+                        }
                     }
                     pf.step(&transition, &self.likelihood, &self.views[..])
                 }
