@@ -128,6 +128,9 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
             .unwrap()
             .expect("an estimate");
         let e = model.joint_error_mm(&est.state, &truth);
+        // Without a prior the estimate is the best match as it is, and the only candidate.
+        assert_eq!(estimator.candidates(), std::slice::from_ref(&est));
+        assert!(!est.mirrored);
         // The shapeme prefilter (32 of 144) keeps the exemplar that ranking every exemplar
         // exactly picks.
         let exact_est = exact_estimator
@@ -152,6 +155,22 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
             .estimate(&gray, Some(&buffers.mask), &cam, &fallback, Some(&truth))
             .unwrap()
             .expect("an estimate");
+        // The candidates behind it: one reading per match within the cost tolerance, in
+        // increasing order of cost, the estimate among them.
+        let candidates = estimator.candidates();
+        assert!(candidates.contains(&tracked), "pose {i}");
+        assert!(
+            candidates
+                .windows(2)
+                .all(|w| w[0].matched.cost <= w[1].matched.cost)
+        );
+        let tolerance =
+            candidates[0].matched.cost * (1.0 + ecpf_vision::DEFAULT_PRIOR_COST_TOLERANCE);
+        assert!(
+            candidates
+                .iter()
+                .all(|c| c.matched.cost <= tolerance + 1e-12)
+        );
         let heading_error_deg =
             ecpf_core::wrap_angle(tracked.state[dof::ROOT_YAW] - truth[dof::ROOT_YAW]).to_degrees();
         let e_tracked = model.joint_error_mm(&tracked.state, &truth);

@@ -33,10 +33,12 @@
 //! two by a few per cent at most. So when there is a prior (tracking), every match within the
 //! cost tolerance is lifted twice, as matched and as its
 //! [`mirror_interpretation`](ecpf_core::lift::mirror_interpretation) (sides renamed, depth
-//! orders flipped, the pelvis reflected), and the interpretation nearest the prior wins. The
-//! body cannot turn round between two frames, so the prior carries the heading the track
-//! started with. Without a prior (the first frame of a take without an initial pose) the match
-//! is taken as it is.
+//! orders flipped, the pelvis reflected), and the reading nearer the prior is kept: the body
+//! cannot turn round between two frames, so the prior carries the heading the track started
+//! with. These readings are the [`PoseEstimator::candidates`]; the estimate is the one nearest
+//! the prior, and the tracker instead takes the one its image likelihood prefers. Without a
+//! prior (the first frame of a take without an initial pose) the best match is taken as it
+//! is.
 
 use ecpf_core::lift::{ScaleChoice, depth_orders, lift_joints, mirror_interpretation};
 use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
@@ -152,6 +154,7 @@ pub struct PoseEstimator {
     scratch: FeatureScratch,
     frame: ShapeFeatures,
     candidates: Vec<ExemplarMatch>,
+    lifted: Vec<PoseEstimate>,
     prior_cost_tolerance: Real,
     ground_ankle_height_m: Option<Real>,
 }
@@ -173,6 +176,7 @@ impl PoseEstimator {
             scratch: FeatureScratch::default(),
             frame: ShapeFeatures::default(),
             candidates: Vec::new(),
+            lifted: Vec::new(),
             prior_cost_tolerance: DEFAULT_PRIOR_COST_TOLERANCE,
             ground_ankle_height_m: Some(ankle_height_m),
         }
@@ -236,15 +240,18 @@ impl PoseEstimator {
         // nearest the prior: silhouettes and edges cannot tell a stride of the left leg from
         // one of the right, nor often front from back, but the last estimate can.
         let tolerance = best_cost * (1.0 + self.prior_cost_tolerance);
-        let mut chosen: Option<(Real, PoseEstimate)> = None;
+        let mut chosen: Option<(Real, usize)> = None;
+        self.lifted.clear();
         let candidates = std::mem::take(&mut self.candidates);
-        // With a prior, each match is also read as its mirror image (front for back).
+        // With a prior, each match is also read as its mirror image (front for back), and the
+        // reading nearer the prior is kept.
         let interpretations: &[bool] = if prior.is_some() {
             &[false, true]
         } else {
             &[false]
         };
-        'matches: for matched in candidates.iter().filter(|m| m.cost <= tolerance) {
+        for matched in candidates.iter().filter(|m| m.cost <= tolerance) {
+            let mut reading: Option<(Real, PoseEstimate)> = None;
             for &mirrored in interpretations {
                 let Some(estimate) = self.lift(matched, mirrored, camera, fallback) else {
                     continue;
@@ -253,16 +260,33 @@ impl PoseEstimator {
                     Some(p) => root_aligned_distance(&self.model, &estimate.state, p),
                     None => matched.cost,
                 };
-                if chosen.as_ref().is_none_or(|(d, _)| distance < *d) {
-                    chosen = Some((distance, estimate));
+                if reading.as_ref().is_none_or(|(d, _)| distance < *d) {
+                    reading = Some((distance, estimate));
                 }
-                if prior.is_none() {
-                    break 'matches;
-                }
+            }
+            let Some((distance, estimate)) = reading else {
+                continue;
+            };
+            if chosen.is_none_or(|(d, _)| distance < d) {
+                chosen = Some((distance, self.lifted.len()));
+            }
+            self.lifted.push(estimate);
+            if prior.is_none() {
+                break;
             }
         }
         self.candidates = candidates;
-        Ok(chosen.map(|(_, e)| e))
+        Ok(chosen.map(|(_, i)| self.lifted[i].clone()))
+    }
+
+    /// The candidates behind the last [`PoseEstimator::estimate`], in increasing order of
+    /// matching cost: for every match within the cost tolerance of the best, its reading (as
+    /// matched or mirrored) nearer the prior; only the best match without a prior. The
+    /// estimate returned is the one nearest the prior; a caller with a better judge of the
+    /// frame may pick another (the [`crate::Tracker`] takes the one its image likelihood
+    /// prefers).
+    pub fn candidates(&self) -> &[PoseEstimate] {
+        &self.lifted
     }
 
     /// Lifts one match, as it is or as its mirror interpretation, to 3D and solves IK.

@@ -5,7 +5,13 @@
 //! # EC-PF (Table 3)
 //!
 //! 1. The exemplar estimate `x̂_matched,t` of camera 0 ([`PoseEstimator`]), with the previous
-//!    estimate as the fallback for what joints cannot tell.
+//!    estimate as the fallback for what joints cannot tell. Once tracking, the estimator
+//!    offers one candidate per match within its cost tolerance (front or back read by
+//!    nearness to the last estimate, see [`PoseEstimator`]), and the one the §4.3 likelihood
+//!    of the frame prefers is taken: the shape-context cost compares 2D outlines, the
+//!    likelihood the whole 3D pose against the frame's edges and silhouette. These few
+//!    evaluations (at most the estimator's shortlist) count in the frame's
+//!    `likelihood_evaluations`.
 //! 2. Its confidence from the matching cost ([`match_confidence`]); 0 when the frame has no
 //!    silhouette or no match.
 //! 3. Every particle moves by the [`ConditionalTransition`] built from `x̂_matched,t` and the
@@ -398,7 +404,15 @@ impl Tracker {
         };
         let ((observed, observe_s), (estimated, exemplar_s)) = both(observe, estimate);
         observed?;
-        let exemplar = estimated?;
+        let mut exemplar = estimated?;
+        let mut judged = 0;
+        if let Some(est) = &self.estimator
+            && exemplar.is_some()
+            && est.candidates().len() > 1
+        {
+            judged = est.candidates().len();
+            exemplar = self.most_likely(est.candidates()).or(exemplar);
+        }
         let t2 = std::time::Instant::now();
         let mut times = StepTimes {
             observe_s,
@@ -506,10 +520,27 @@ impl Tracker {
             confidence,
             observed: !lost,
             initialized,
-            likelihood_evaluations: report.likelihood_evaluations,
+            likelihood_evaluations: report.likelihood_evaluations + judged,
             log_mean_likelihood: report.log_mean_likelihood,
             times,
         })
+    }
+
+    /// The candidate whose state the frame's likelihood rates highest (`None` when none is
+    /// finite).
+    fn most_likely(&self, candidates: &[PoseEstimate]) -> Option<PoseEstimate> {
+        use ecpf_core::Likelihood;
+        let mut scratch = Default::default();
+        let mut best: Option<(Real, &PoseEstimate)> = None;
+        for c in candidates {
+            let ll = self
+                .likelihood
+                .log_likelihood(&c.state, &self.views[..], &mut scratch);
+            if ll.is_finite() && best.is_none_or(|(b, _)| ll > b) {
+                best = Some((ll, c));
+            }
+        }
+        best.map(|(_, c)| c.clone())
     }
 
     fn joint_spread_mm(&self, mean_joints: &[Pt3; JOINT_COUNT]) -> Option<[Real; JOINT_COUNT]> {
