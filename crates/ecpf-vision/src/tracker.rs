@@ -255,7 +255,8 @@ pub struct FrameResult {
 pub struct StepTimes {
     /// The observations: edge maps and silhouette samples of every view.
     pub observe_s: f64,
-    /// The exemplar estimate: features, pruning, matching, transfer, lifting and IK.
+    /// The exemplar estimate: features, pruning, matching, transfer, lifting, IK and (EC-PF)
+    /// the likelihood's choice among its candidates.
     pub exemplar_s: f64,
     /// The particles: transition, likelihoods, weights, resampling and the estimate.
     pub particles_s: f64,
@@ -406,7 +407,9 @@ impl Tracker {
         observed?;
         let mut exemplar = estimated?;
         let mut judged = 0;
+        let t_judge = std::time::Instant::now();
         if let Some(est) = &self.estimator
+            && self.config.filter == FilterKind::Ecpf
             && exemplar.is_some()
             && est.candidates().len() > 1
         {
@@ -416,7 +419,7 @@ impl Tracker {
         let t2 = std::time::Instant::now();
         let mut times = StepTimes {
             observe_s,
-            exemplar_s,
+            exemplar_s: exemplar_s + (t2 - t_judge).as_secs_f64(),
             particles_s: 0.0,
         };
         let has_silhouette = views.first().is_some_and(|v| v.mask.is_some());
