@@ -81,6 +81,15 @@ pub struct Exemplar {
     pub source: String,
 }
 
+impl Exemplar {
+    /// [`Exemplar::pelvis_in_camera`] as a rotation (`camera_from_pelvis`); `None` for a
+    /// degenerate record.
+    pub fn camera_from_pelvis(&self) -> Option<nalgebra::UnitQuaternion<Real>> {
+        let [w, x, y, z] = self.pelvis_in_camera;
+        nalgebra::UnitQuaternion::try_new(nalgebra::Quaternion::new(w, x, y, z), 1e-9)
+    }
+}
+
 /// A set of exemplars with their shape contexts, ready for matching.
 #[derive(Debug, Clone)]
 pub struct ExemplarSet {

@@ -43,7 +43,7 @@
 use ecpf_core::lift::{ScaleChoice, depth_orders, lift_joints, mirror_interpretation};
 use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
 use image::{GrayImage, Rgb, RgbImage};
-use nalgebra::{Quaternion, UnitQuaternion};
+use nalgebra::UnitQuaternion;
 
 use crate::error::{Result, VisionError};
 use crate::estimate::{
@@ -104,8 +104,7 @@ fn exemplar_relative_depth_m(
     exemplar: &Exemplar,
     mirrored: bool,
 ) -> Option<[Real; JOINT_COUNT]> {
-    let [w, x, y, z] = exemplar.pelvis_in_camera;
-    let camera_from_pelvis = UnitQuaternion::try_new(Quaternion::new(w, x, y, z), 1e-9)?;
+    let camera_from_pelvis = exemplar.camera_from_pelvis()?;
     let skeleton = model.forward_kinematics(&exemplar.pose);
     let pelvis_from_world = skeleton.world_from_segment[0].rotation.inverse();
     let joints = &skeleton.joints_in_world;
@@ -362,8 +361,7 @@ fn exemplar_root_in_world(
     pelvis_uv: &Vec2,
     camera: &Camera,
 ) -> Option<Rot3> {
-    let [w, x, y, z] = exemplar.pelvis_in_camera;
-    let q = UnitQuaternion::try_new(Quaternion::new(w, x, y, z), 1e-9)?;
+    let q = exemplar.camera_from_pelvis()?;
     let [rx, ry, rz] = exemplar.pelvis_ray_in_camera;
     let ray_exemplar = Vec3::new(rx, ry, rz).try_normalize(1e-9)?;
     let ray_frame = Vec3::new(pelvis_uv.x, pelvis_uv.y, 1.0).try_normalize(1e-9)?;
