@@ -115,7 +115,7 @@ fn bench_exemplar_estimate(c: &mut Criterion) {
                 k += 1;
                 black_box(
                     estimator
-                        .estimate(gray, Some(mask), &camera, &fallback, Some(&fallback))
+                        .estimate(gray, Some(mask), &camera, &fallback, Some(&fallback.into()))
                         .unwrap(),
                 )
             })

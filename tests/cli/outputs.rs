@@ -277,6 +277,11 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "[tracker]\ntranslation_trust = 2.0\n",
             "translation_trust",
         ),
+        (
+            "travel.toml",
+            "[tracker.travel]\ndistance_m = 0.0\n",
+            "travel.distance_m",
+        ),
         ("syntax.toml", "[tracker\n", "line 1"),
         (
             "dof.toml",

@@ -97,6 +97,17 @@ proptest! {
     }
 
     #[test]
+    fn the_facing_on_the_floor_is_the_pelvis_forward_axis(state in body_state()) {
+        let sk = BodyModel::default().forward_kinematics(&state);
+        // Forward is the pelvis frame's y axis; the torso segment's frame is the pelvis's.
+        let forward = sk.world_from_segment[Segment::Torso.index()].rotation * ecpf_core::Vec3::y();
+        let on_floor = ecpf_core::Vec2::new(forward.x, forward.y).try_normalize(1e-6);
+        prop_assume!(on_floor.is_some());
+        let facing = ecpf_core::facing_on_ground(&state);
+        prop_assert!((facing - on_floor.unwrap()).norm() < 1e-9, "{} vs {:?}", facing, on_floor);
+    }
+
+    #[test]
     fn clamp_makes_any_finite_state_valid(state in body_state(), push in -10.0f64..10.0) {
         let model = BodyModel::default();
         let mut s = state.add_scalar(push);

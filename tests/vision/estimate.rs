@@ -4,7 +4,8 @@
 use ecpf_core::{BodyModel, BodyState, Camera, Intrinsics, JOINT_COUNT, Pt3, Real, dof};
 use ecpf_vision::{
     DEFAULT_SEGMENT_COLORS, ExemplarMatcher, ExemplarSet, FeatureParams, MatchParams,
-    PoseEstimator, Rasterizer, RenderBuffers, ShapeContextParams, VisionError, render_exemplar,
+    PoseEstimator, PosePrior, Rasterizer, RenderBuffers, ShapeContextParams, VisionError,
+    render_exemplar,
 };
 use image::{Rgb, RgbImage};
 
@@ -101,6 +102,7 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
     let mut errors = Vec::new();
     let mut tracked_errors = Vec::new();
     let mut costs = Vec::new();
+    let mut turned_round_by_nearness = 0;
     // Held apart: phases and headings between the training grid's, and displaced positions.
     for (i, &(phase, heading_deg, x, y)) in [
         (0.04, 15.0_f64, 0.4, 0.3),
@@ -152,7 +154,13 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
         // With the truth as the prior (as when tracking), the front/back choice between the
         // match and its mirror interpretation keeps the heading.
         let tracked = estimator
-            .estimate(&gray, Some(&buffers.mask), &cam, &fallback, Some(&truth))
+            .estimate(
+                &gray,
+                Some(&buffers.mask),
+                &cam,
+                &fallback,
+                Some(&truth.into()),
+            )
             .unwrap()
             .expect("an estimate");
         // The candidates behind it: one reading per match within the cost tolerance, in
@@ -183,7 +191,36 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
             "pose {i}: heading off by {heading_error_deg:.0}°"
         );
         tracked_errors.push(e_tracked);
+        // A prior turned round (the track on the wrong branch): nearness keeps the wrong
+        // reading where front and back differ, and the direction of travel overrules it.
+        let mut turned = truth;
+        turned[dof::ROOT_YAW] += std::f64::consts::PI;
+        let travel = ecpf_core::facing_on_ground(&truth);
+        let mut heading_off = |travel_on_ground| {
+            let prior = PosePrior {
+                state: turned,
+                travel_on_ground,
+            };
+            let e = estimator
+                .estimate(&gray, Some(&buffers.mask), &cam, &fallback, Some(&prior))
+                .unwrap()
+                .expect("an estimate");
+            ecpf_core::wrap_angle(e.state[dof::ROOT_YAW] - truth[dof::ROOT_YAW])
+                .to_degrees()
+                .abs()
+        };
+        let (by_nearness, by_travel) = (heading_off(None), heading_off(Some(travel)));
+        eprintln!(
+            "  turned-round prior: heading off by {by_nearness:.0}°, {by_travel:.0}° with the travel"
+        );
+        assert!(
+            by_travel < 90.0,
+            "pose {i}: facing against the travel ({by_travel:.0}°)"
+        );
+        turned_round_by_nearness += usize::from(by_nearness > 90.0);
     }
+    // The travel matters: without it the turned-round prior wins on some poses.
+    assert!(turned_round_by_nearness > 0);
     let tracked_mean = tracked_errors.iter().sum::<Real>() / tracked_errors.len() as Real;
     eprintln!("with the prior: mean {tracked_mean:.0} mm");
     assert!(
@@ -195,8 +232,8 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
         "per-frame estimate: mean {mean:.0} mm over {} held-apart poses",
         errors.len()
     );
-    // Measured: 121 mm (68–203 mm per pose), and 99 mm (68–147 mm) with the truth as the
-    // prior, which keeps every heading within 19°. What remains is mostly the exemplar grid
+    // Measured: 108 mm (47–188 mm per pose), and 79 mm (47–97 mm) with the truth as the
+    // prior, which keeps every heading within 15°. What remains is mostly the exemplar grid
     // (30° of heading, 1/12 of a cycle) and, without a prior, a stride read with the legs
     // swapped (pose 1). A wrong exemplar (mirrored heading, swapped legs) or scale costs
     // 200 mm and more, so 150 mm separates working from failing.

@@ -37,7 +37,9 @@ use nalgebra::{Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{CoreError, Result};
-use crate::math::{Iso3, PI, Pt3, Real, Rot3, StateVector, Vec3, rot_x, rot_y, rot_z, wrap_angle};
+use crate::math::{
+    Iso3, PI, Pt3, Real, Rot3, StateVector, Vec2, Vec3, rot_x, rot_y, rot_z, wrap_angle,
+};
 use crate::space::StateSpace;
 
 /// Number of degrees of freedom of the body state.
@@ -787,6 +789,15 @@ impl BodyModel {
     pub fn rest_joints(&self) -> [Pt3; JOINT_COUNT] {
         self.forward_kinematics(&BodyState::zeros()).joints_in_world
     }
+}
+
+/// The way the body faces, on the floor: the pelvis frame's forward (y) axis in the world
+/// without its vertical part, as a unit vector. It depends on the root yaw alone, since the
+/// root pitch is limited to ±90° (upright or bent, never upside down), so a body facing +y
+/// at zero yaw gives `(−sin yaw, cos yaw)`.
+pub fn facing_on_ground(state: &BodyState) -> Vec2 {
+    let yaw = state[dof::ROOT_YAW];
+    Vec2::new(-yaw.sin(), yaw.cos())
 }
 
 /// Mean Euclidean distance between corresponding joints, in millimetres (the HumanEva error

@@ -69,7 +69,8 @@ mod weights;
 pub use annealed::{AnnealedParticleFilter, AnnealingConfig, AnnealingReport, anneal_beta};
 pub use body::{
     BodyModel, BodyShape, BodyState, DOF_NAMES, JOINT_COUNT, Joint, SEGMENT_COUNT, STATE_DIM,
-    Segment, SegmentLengths, SegmentRadii, Skeleton, body_state_space, dof, mean_joint_error_mm,
+    Segment, SegmentLengths, SegmentRadii, Skeleton, body_state_space, dof, facing_on_ground,
+    mean_joint_error_mm,
 };
 pub use camera::{Camera, Distortion, Intrinsics, MIN_DEPTH_M, ROTATION_TOLERANCE};
 pub use conditional::{BlendConfig, ConditionalTransition, match_confidence};

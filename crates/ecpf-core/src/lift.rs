@@ -197,6 +197,19 @@ fn perpendicular_k(
     best
 }
 
+/// A prior on the joints' depths for [`lift_joints_with_prior`]: the relative depths of a
+/// similar pose (an exemplar's), with how far they are trusted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DepthPrior<'a> {
+    /// Each joint's depth relative to the pelvis, m (positive: farther from the camera).
+    pub relative_depth_m: &'a [Real; JOINT_COUNT],
+    /// Standard deviation of each bone's depth offset under the prior, m.
+    pub bone_sigma_m: Real,
+    /// Standard deviation of each joint's image position, normalised image units (px over
+    /// the focal length).
+    pub joint_sigma: Real,
+}
+
 /// Lifts 2D joints (normalised image coordinates) to 3D camera coordinates.
 ///
 /// `depth` gives each bone of [`BONES`] its relative-depth label. Returns `None` when the input
@@ -206,6 +219,26 @@ pub fn lift_joints(
     depth: &[DepthOrder; BONE_COUNT],
     shape: &BodyShape,
     scale: ScaleChoice,
+) -> Option<Lifted> {
+    lift_joints_with_prior(uv, depth, shape, scale, None)
+}
+
+/// [`lift_joints`] with each bone's depth offset fused with a prior's.
+///
+/// Taylor's offset `sqrt(l² − p²)` (`p` the bone's projected length in metres) is a square
+/// root of a small difference for a bone near the image plane: its standard deviation is
+/// `p·σ_p / dZ` to first order, `σ_p` the projected length's (from
+/// [`DepthPrior::joint_sigma`]), which grows without bound as `dZ` goes to 0. Each bone's
+/// offset is then the inverse-variance mean of Taylor's, signed by its label, and the
+/// prior's: Taylor's where the bone is well foreshortened, the prior's where the bone lies in
+/// the image plane, and nothing changes the scale or the image positions. `None` as the prior
+/// gives Taylor's offsets exactly.
+pub fn lift_joints_with_prior(
+    uv: &[Vec2; JOINT_COUNT],
+    depth: &[DepthOrder; BONE_COUNT],
+    shape: &BodyShape,
+    scale: ScaleChoice,
+    prior: Option<&DepthPrior<'_>>,
 ) -> Option<Lifted> {
     if uv.iter().any(|p| !(p.x.is_finite() && p.y.is_finite())) {
         return None;
@@ -271,7 +304,25 @@ pub fn lift_joints(
     for ((&(a, b), &l), order) in BONES.iter().zip(&lengths).zip(depth) {
         let proj = delta(uv, a, b).norm() / s;
         let offset = (l * l - proj * proj).max(0.0).sqrt();
-        dz[b.index()] = dz[a.index()] + order.sign() * offset;
+        let taylor = order.sign() * offset;
+        let fused = match prior {
+            Some(p) if p.bone_sigma_m > 0.0 && p.joint_sigma > 0.0 => {
+                let sigma_proj = std::f64::consts::SQRT_2 * p.joint_sigma / s;
+                let sigma_taylor = proj * sigma_proj / offset.max(sigma_proj);
+                let prior_offset = p.relative_depth_m[b.index()] - p.relative_depth_m[a.index()];
+                let (wt, wp) = (
+                    1.0 / (sigma_taylor * sigma_taylor).max(Real::MIN_POSITIVE),
+                    1.0 / (p.bone_sigma_m * p.bone_sigma_m),
+                );
+                if prior_offset.is_finite() {
+                    (wt * taylor + wp * prior_offset) / (wt + wp)
+                } else {
+                    taylor
+                }
+            }
+            _ => taylor,
+        };
+        dz[b.index()] = dz[a.index()] + fused;
     }
     let z_ref = 1.0 / s;
     let mut joints = [Pt3::origin(); JOINT_COUNT];

@@ -34,8 +34,9 @@ pub use likelihood::{
 };
 pub use points::EdgePoint;
 pub use pose::{
-    DEFAULT_PRIOR_COST_TOLERANCE, GROUND_AGREEMENT, PoseEstimate, PoseEstimator, SCALE_AGREEMENT,
-    render_exemplar, root_aligned_distance,
+    DEFAULT_PRIOR_COST_TOLERANCE, EXEMPLAR_BONE_DEPTH_SIGMA_M, GROUND_AGREEMENT, PoseEstimate,
+    PoseEstimator, PosePrior, SCALE_AGREEMENT, TRANSFER_SIGMA_PX, TRAVEL_MARGIN, render_exemplar,
+    root_aligned_distance,
 };
 pub use raster::{
     ContourLines, Cylinder, DEFAULT_SEGMENT_COLORS, NO_SEGMENT, Rasterizer, RayTable,
@@ -44,4 +45,6 @@ pub use raster::{
 pub use shape_context::*;
 pub use shapeme::{MAX_TRAINING_DESCRIPTORS, ShapemeCodebook, chi_squared};
 pub use tps::ThinPlateSpline;
-pub use tracker::{FilterKind, FrameResult, StepTimes, Tracker, TrackerConfig, ViewInput};
+pub use tracker::{
+    FilterKind, FrameResult, StepTimes, Tracker, TrackerConfig, TravelConfig, ViewInput,
+};

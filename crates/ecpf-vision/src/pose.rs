@@ -25,6 +25,23 @@
 //! estimate alone), putting the floor first took the pelvis's mean error along the line of
 //! sight from 413 mm to 104 mm.
 //!
+//! # Depths and the root
+//!
+//! Taylor's depth offset of a bone, `±sqrt(l² − p²)`, is the square root of a small
+//! difference when the bone lies near the image plane (an upright torso, the neck, a leg in
+//! mid-stance): a few pixels of transfer error make it tens of centimetres. Each offset is
+//! therefore fused with the matched exemplar's own (its 3D pose seen from its camera) by
+//! inverse variance ([`ecpf_core::lift::lift_joints_with_prior`]), with the transfer's
+//! [`TRANSFER_SIGMA_PX`] and the exemplar's measured [`EXEMPLAR_BONE_DEPTH_SIGMA_M`]: Taylor
+//! decides for foreshortened bones, the exemplar for bones in the image plane. On the
+//! held-apart takes this took the sum of mean errors over nine takes from 1 632 to 1 496 mm.
+//!
+//! The pelvis orientation for IK is the exemplar's: its lean from the vertical as in the
+//! exemplar's world (both worlds have z up), turned about the vertical to keep its heading
+//! relative to the viewing ray. Carrying the whole orientation relative to the ray would lean
+//! the body by the difference of the two cameras' elevations; on walk that doubled the
+//! torso's mean lean (17° against the truth's 8.5°).
+//!
 //! # Front or back
 //!
 //! One view cannot tell a body from its reflection through the plane at the pelvis facing the
@@ -39,11 +56,24 @@
 //! the prior, and the tracker instead takes the one its image likelihood prefers. Without a
 //! prior (the first frame of a take without an initial pose) the best match is taken as it
 //! is.
+//!
+//! Nearness alone keeps whichever reading the track holds, right or wrong: when the walker
+//! turns from a side view (where the two readings nearly coincide) towards the camera, noise
+//! decides the branch, and the track then stays on it. So the prior may also carry the
+//! direction the body has been travelling on the floor ([`PosePrior::travel_on_ground`]).
+//! People walk and run forwards, and the two readings face that way or the opposite way in
+//! proportion to how much the travel points along the line of sight: when the cosines of
+//! the two readings' facings ([`ecpf_core::facing_on_ground`]) with the travel differ by at
+//! least [`TRAVEL_MARGIN`], the reading facing the travel is kept; otherwise (travel across
+//! the line of sight, where the readings face alike, or no travel) nearness decides. This
+//! assumes forward locomotion; a subject walking backwards should be tracked without it
+//! (`travel` off in the tracker's settings).
 
-use ecpf_core::lift::{ScaleChoice, depth_orders, lift_joints, mirror_interpretation};
-use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
+use ecpf_core::lift::{
+    DepthPrior, ScaleChoice, depth_orders, lift_joints_with_prior, mirror_interpretation,
+};
+use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3, dof};
 use image::{GrayImage, Rgb, RgbImage};
-use nalgebra::UnitQuaternion;
 
 use crate::error::{Result, VisionError};
 use crate::estimate::{
@@ -116,8 +146,41 @@ fn exemplar_relative_depth_m(
     })
 }
 
+/// Standard deviation of a transferred joint's image position, px: the transfer's measured
+/// error on rendered frames of held-apart poses is 6–8 px at the ankles and pelvis.
+pub const TRANSFER_SIGMA_PX: Real = 6.0;
+
+/// Standard deviation of a bone's depth offset in the matched exemplar's pose from the
+/// frame's, m: measured as 4.6 cm RMS over 2 100 bones of rendered frames of held-apart takes
+/// (walk, jog and turn, seed 2, every 8th frame, the reading nearer the truth).
+pub const EXEMPLAR_BONE_DEPTH_SIGMA_M: Real = 0.05;
+
 /// Matches whose cost is within this fraction above the best compete on nearness to the prior.
 pub const DEFAULT_PRIOR_COST_TOLERANCE: Real = 0.15;
+
+/// The least difference between the cosines of a reading's and its mirror's facing with the
+/// travel direction for the travel to choose between them (see the module docs): 0.5 is
+/// reached when the travel is about 30° off the image plane.
+pub const TRAVEL_MARGIN: Real = 0.5;
+
+/// What is known of the pose before a frame is estimated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PosePrior {
+    /// The prediction of the pose in this frame (usually the last estimate).
+    pub state: BodyState,
+    /// The unit direction the pelvis has been moving on the floor (world x, y), when it has
+    /// moved far enough to tell.
+    pub travel_on_ground: Option<Vec2>,
+}
+
+impl From<BodyState> for PosePrior {
+    fn from(state: BodyState) -> Self {
+        Self {
+            state,
+            travel_on_ground: None,
+        }
+    }
+}
 
 /// Mean distance between the joints of two states after moving the second so the pelvises
 /// coincide, m: how different two postures (and headings) are, whatever their positions.
@@ -208,7 +271,8 @@ impl PoseEstimator {
     /// Estimates the pose in `gray` seen by `camera`, with the silhouette `mask` if any.
     /// `fallback` supplies what joints cannot tell (twists of straight limbs, the head's
     /// twist): pass the previous estimate. `prior`, when given (the prediction of the pose in
-    /// this frame), picks among matches of nearly equal cost the one nearest to it. `None`
+    /// this frame and the direction of travel), picks among matches of nearly equal cost the
+    /// one nearest to it, and between each match and its mirror as the module docs say. `None`
     /// when the frame has no usable shape (no edges on the person, no exemplar match, a
     /// degenerate lift).
     pub fn estimate(
@@ -217,7 +281,7 @@ impl PoseEstimator {
         mask: Option<&GrayImage>,
         camera: &Camera,
         fallback: &BodyState,
-        prior: Option<&BodyState>,
+        prior: Option<&PosePrior>,
     ) -> Result<Option<PoseEstimate>> {
         match shape_features_into(
             gray,
@@ -239,43 +303,65 @@ impl PoseEstimator {
         // nearest the prior: silhouettes and edges cannot tell a stride of the left leg from
         // one of the right, nor often front from back, but the last estimate can.
         let tolerance = best_cost * (1.0 + self.prior_cost_tolerance);
-        let mut chosen: Option<(Real, usize)> = None;
         self.lifted.clear();
         let candidates = std::mem::take(&mut self.candidates);
-        // With a prior, each match is also read as its mirror image (front for back), and the
-        // reading nearer the prior is kept.
+        // With a prior, each match is also read as its mirror image (front for back), and one
+        // reading is kept: the one facing the travel, or the one nearer the prior.
         let interpretations: &[bool] = if prior.is_some() {
             &[false, true]
         } else {
             &[false]
         };
+        let travel = prior.and_then(|p| p.travel_on_ground);
+        // Per kept reading: (distance to the prior, cosine of its facing with the travel).
+        let mut scores: Vec<(Real, Real)> = Vec::new();
         for matched in candidates.iter().filter(|m| m.cost <= tolerance) {
-            let mut reading: Option<(Real, PoseEstimate)> = None;
-            for &mirrored in interpretations {
+            let mut readings: [Option<(Real, Real, PoseEstimate)>; 2] = [None, None];
+            for (slot, &mirrored) in readings.iter_mut().zip(interpretations) {
                 let Some(estimate) = self.lift(matched, mirrored, camera, fallback) else {
                     continue;
                 };
                 let distance = match prior {
-                    Some(p) => root_aligned_distance(&self.model, &estimate.state, p),
+                    Some(p) => root_aligned_distance(&self.model, &estimate.state, &p.state),
                     None => matched.cost,
                 };
-                if reading.as_ref().is_none_or(|(d, _)| distance < *d) {
-                    reading = Some((distance, estimate));
+                let along = travel.map_or(0.0, |t| {
+                    ecpf_core::facing_on_ground(&estimate.state).dot(&t)
+                });
+                *slot = Some((distance, along, estimate));
+            }
+            let reading = match readings {
+                [Some(a), Some(b)] => {
+                    let b_better = if (a.1 - b.1).abs() >= TRAVEL_MARGIN {
+                        b.1 > a.1
+                    } else {
+                        b.0 < a.0
+                    };
+                    if b_better { b } else { a }
                 }
-            }
-            let Some((distance, estimate)) = reading else {
-                continue;
+                [Some(r), None] | [None, Some(r)] => r,
+                [None, None] => continue,
             };
-            if chosen.is_none_or(|(d, _)| distance < d) {
-                chosen = Some((distance, self.lifted.len()));
-            }
-            self.lifted.push(estimate);
+            scores.push((reading.0, reading.1));
+            self.lifted.push(reading.2);
             if prior.is_none() {
                 break;
             }
         }
         self.candidates = candidates;
-        Ok(chosen.map(|(_, i)| self.lifted[i].clone()))
+        // A body does not travel backwards: readings facing away from the travel go, unless
+        // none faces it.
+        if travel.is_some() && scores.iter().any(|s| s.1 >= 0.0) {
+            let mut keep = scores.iter().map(|s| s.1 >= 0.0);
+            self.lifted.retain(|_| keep.next().unwrap_or(true));
+            scores.retain(|s| s.1 >= 0.0);
+        }
+        let chosen = scores
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
+            .map(|(i, _)| i);
+        Ok(chosen.map(|i| self.lifted[i].clone()))
     }
 
     /// The candidates behind the last [`PoseEstimator::estimate`], in increasing order of
@@ -312,17 +398,26 @@ impl PoseEstimator {
         let agrees = |s: Real, tolerance: Real| {
             s.is_finite() && s > 0.0 && (s / s_shape).max(s_shape / s) <= tolerance
         };
-        let s_ground = self.ground_ankle_height_m.and_then(|h| {
-            let relative = exemplar_relative_depth_m(&self.model, exemplar, mirrored)?;
-            ground_scale(&joints_px, &relative, camera, h)
+        let relative = exemplar_relative_depth_m(&self.model, exemplar, mirrored);
+        let s_ground = self
+            .ground_ankle_height_m
+            .and_then(|h| ground_scale(&joints_px, relative.as_ref()?, camera, h));
+        // Taylor's offsets, fused with the exemplar's where foreshortening tells little.
+        let prior = relative.as_ref().map(|r| DepthPrior {
+            relative_depth_m: r,
+            bone_sigma_m: EXEMPLAR_BONE_DEPTH_SIGMA_M,
+            joint_sigma: TRANSFER_SIGMA_PX / focal,
         });
-        let fixed = |s: Real| lift_joints(&uv, &depth, self.model.shape(), ScaleChoice::Fixed(s));
+        let lift = |scale: ScaleChoice| {
+            lift_joints_with_prior(&uv, &depth, self.model.shape(), scale, prior.as_ref())
+        };
+        let fixed = |s: Real| lift(ScaleChoice::Fixed(s));
         let lifted = if !(s_shape.is_finite() && s_shape > 0.0) {
-            lift_joints(&uv, &depth, self.model.shape(), ScaleChoice::Perpendicular)
+            lift(ScaleChoice::Perpendicular)
         } else if let Some(s) = s_ground.filter(|&s| agrees(s, GROUND_AGREEMENT)) {
             fixed(s)
         } else {
-            match lift_joints(&uv, &depth, self.model.shape(), ScaleChoice::Perpendicular) {
+            match lift(ScaleChoice::Perpendicular) {
                 Some(l)
                     if l.scale_source == ecpf_core::lift::ScaleSource::Perpendicular
                         && agrees(l.scale, SCALE_AGREEMENT) =>
@@ -349,35 +444,45 @@ impl PoseEstimator {
     }
 }
 
-/// The exemplar's pelvis orientation carried into the frame's camera: the same orientation
-/// relative to the viewing ray through the pelvis (so a person seen off-axis keeps the
-/// appearance the exemplar had on its ray), as `world_from_pelvis`. `mirrored`: that of the
-/// mirror interpretation, the pelvis reflected through the plane normal to the ray with its
-/// sides renamed (`S·R·diag(−1, 1, 1)`, `S` the reflection; a rotation again). `None` for a
-/// degenerate exemplar record.
+/// The exemplar's pelvis orientation carried into the frame, as `world_from_pelvis`: its tilt
+/// from the vertical as the exemplar pose has it (both worlds have z up), turned about the
+/// vertical so that its heading relative to the horizontal direction of the viewing ray
+/// through the pelvis is the exemplar's. Carrying the whole orientation relative to the ray
+/// instead would lean the body by the difference between the two cameras' elevations.
+/// `mirrored`: that of the mirror interpretation, the exemplar pose reflected through the
+/// vertical plane facing its camera with its sides renamed (`S·R·diag(−1, 1, 1)`, `S` the
+/// reflection; a rotation again). `None` for a degenerate exemplar record or a vertical ray.
 fn exemplar_root_in_world(
     exemplar: &Exemplar,
     mirrored: bool,
     pelvis_uv: &Vec2,
     camera: &Camera,
 ) -> Option<Rot3> {
-    let q = exemplar.camera_from_pelvis()?;
+    let pose = &exemplar.pose;
+    let world_from_pelvis = Rot3::from_axis_angle(&Vec3::z_axis(), pose[dof::ROOT_YAW])
+        * Rot3::from_axis_angle(&Vec3::x_axis(), pose[dof::ROOT_PITCH])
+        * Rot3::from_axis_angle(&Vec3::y_axis(), pose[dof::ROOT_ROLL]);
+    let camera_from_pelvis = exemplar.camera_from_pelvis()?.to_rotation_matrix();
     let [rx, ry, rz] = exemplar.pelvis_ray_in_camera;
-    let ray_exemplar = Vec3::new(rx, ry, rz).try_normalize(1e-9)?;
-    let ray_frame = Vec3::new(pelvis_uv.x, pelvis_uv.y, 1.0).try_normalize(1e-9)?;
-    let align = UnitQuaternion::rotation_between(&ray_exemplar, &ray_frame)
-        .unwrap_or_else(UnitQuaternion::identity);
-    let q = if mirrored {
+    let ray_in_exemplar_world =
+        world_from_pelvis * camera_from_pelvis.inverse() * Vec3::new(rx, ry, rz);
+    let horizontal = |v: Vec3| Vec3::new(v.x, v.y, 0.0).try_normalize(1e-9);
+    let ray_exemplar = horizontal(ray_in_exemplar_world)?;
+    let ray_frame = horizontal(
+        camera.camera_from_world().rotation.inverse() * Vec3::new(pelvis_uv.x, pelvis_uv.y, 1.0),
+    )?;
+    let world_from_pelvis = if mirrored {
         let reflect = nalgebra::Matrix3::identity() - 2.0 * ray_exemplar * ray_exemplar.transpose();
         let rename = nalgebra::Matrix3::from_diagonal(&Vec3::new(-1.0, 1.0, 1.0));
-        let m = reflect * q.to_rotation_matrix().matrix() * rename;
-        UnitQuaternion::from_rotation_matrix(&Rot3::from_matrix_unchecked(m))
+        Rot3::from_matrix_unchecked(reflect * world_from_pelvis.matrix() * rename)
     } else {
-        q
+        world_from_pelvis
     };
-    let camera_from_pelvis = align * q;
-    let world_from_pelvis = camera.camera_from_world().rotation.inverse() * camera_from_pelvis;
-    Some(world_from_pelvis.to_rotation_matrix())
+    let turn = ray_exemplar
+        .cross(&ray_frame)
+        .z
+        .atan2(ray_exemplar.dot(&ray_frame));
+    Some(Rot3::from_axis_angle(&Vec3::z_axis(), turn) * world_from_pelvis)
 }
 
 /// Renders an exemplar of `model` in `state` seen by `raster`'s camera: the shaded body over

@@ -30,7 +30,7 @@
 use ecpf_core::{
     AnnealedParticleFilter, AnnealingConfig, BlendConfig, BodyModel, BodyState, Camera,
     ConditionalTransition, FilterConfig, JOINT_COUNT, ParticleFilter, ParticleSet, Pt3, RandomWalk,
-    Real, STATE_DIM, StateVector, match_confidence,
+    Real, STATE_DIM, StateVector, Vec2, dof, match_confidence,
 };
 use image::GrayImage;
 
@@ -38,7 +38,7 @@ use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
 use crate::likelihood::{GroundParams, ImageLikelihood, LikelihoodParams, ViewObservation};
-use crate::pose::{PoseEstimate, PoseEstimator};
+use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
 
 /// Which filter runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -103,6 +103,35 @@ pub struct TrackerConfig {
     /// through the pelvis that EC-PF applies (the move across it, the joint angles and the root
     /// rotation follow the exemplar fully, scaled by the confidence).
     pub translation_trust: Real,
+    /// The direction of travel that EC-PF's estimator uses to tell front from back.
+    pub travel: TravelConfig,
+}
+
+/// How the tracker measures the direction the body travels on the floor, for the estimator's
+/// choice between a match and its mirror ([`crate::PosePrior::travel_on_ground`]): from the
+/// last estimate's pelvis back to the newest earlier estimate at least `distance_m` away on
+/// the floor, looking back at most `max_steps` frames. Measured in distance rather than time,
+/// it reads the same at any frame rate and through dropped frames; noise in the estimates
+/// (a few centimetres across, about 10 cm along the line of sight) moves it by a few degrees.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TravelConfig {
+    /// Whether the travel is used (off for subjects that walk backwards).
+    pub enabled: bool,
+    /// Travel on the floor needed to tell a direction, m.
+    pub distance_m: Real,
+    /// Frames looked back at most.
+    pub max_steps: usize,
+}
+
+impl Default for TravelConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            distance_m: 0.4,
+            max_steps: 60,
+        }
+    }
 }
 
 /// The default noise of the smooth model: 3 cm per frame for the root translation, 0.03 rad
@@ -142,6 +171,7 @@ impl Default for TrackerConfig {
             features: FeatureParams::default(),
             lost_log_likelihood: -40.0,
             translation_trust: 0.3,
+            travel: TravelConfig::default(),
         }
     }
 }
@@ -200,6 +230,13 @@ impl TrackerConfig {
                 "lost_log_likelihood",
                 self.lost_log_likelihood.to_string(),
                 "a finite mean log-likelihood",
+            );
+        }
+        if !(self.travel.distance_m.is_finite() && self.travel.distance_m > 0.0) {
+            return invalid(
+                "travel.distance_m",
+                self.travel.distance_m.to_string(),
+                "a distance > 0 m",
             );
         }
         if !(0.0..=1.0).contains(&self.translation_trust) {
@@ -276,6 +313,8 @@ pub struct Tracker {
     filter: Option<Filter>,
     previous: BodyState,
     before_previous: BodyState,
+    /// The pelvis on the floor (world x, y) of the last estimates, oldest first.
+    pelvis_track: std::collections::VecDeque<Vec2>,
     edge_scratch: EdgeScratch,
     views: Vec<ViewObservation>,
     frames: u64,
@@ -317,6 +356,7 @@ impl Tracker {
             filter: None,
             previous: BodyState::zeros(),
             before_previous: BodyState::zeros(),
+            pelvis_track: std::collections::VecDeque::new(),
             edge_scratch: EdgeScratch::new(),
             views: Vec::new(),
             frames: 0,
@@ -370,6 +410,7 @@ impl Tracker {
         });
         self.previous = s;
         self.before_previous = s;
+        self.pelvis_track.clear();
         Ok(())
     }
 
@@ -378,7 +419,10 @@ impl Tracker {
         self.frames += 1;
         let cameras = self.likelihood.cameras();
         let camera0 = &cameras[0];
-        let prior = self.filter.is_some().then_some(self.previous);
+        let prior = self.filter.is_some().then(|| PosePrior {
+            state: self.previous,
+            travel_on_ground: self.travel_on_ground(),
+        });
         let previous = self.previous;
         let camera0_center = camera0.center_in_world();
         // The edge maps and the exemplar estimate need only the frame: they run side by side.
@@ -512,6 +556,11 @@ impl Tracker {
         }
         self.before_previous = self.previous;
         self.previous = estimate;
+        if self.pelvis_track.len() > self.config.travel.max_steps {
+            self.pelvis_track.pop_front();
+        }
+        self.pelvis_track
+            .push_back(Vec2::new(estimate[dof::ROOT_X], estimate[dof::ROOT_Y]));
         let joints = self.model.forward_kinematics(&estimate).joints_in_world;
         let spread = self.joint_spread_mm(&joints);
         times.particles_s = t2.elapsed().as_secs_f64();
@@ -531,6 +580,24 @@ impl Tracker {
 
     /// The candidate whose state the frame's likelihood rates highest (`None` when none is
     /// finite).
+    /// The unit direction of the pelvis's travel on the floor up to the last estimate (see
+    /// [`TravelConfig`]), `None` when it is off or the body has not moved far enough.
+    fn travel_on_ground(&self) -> Option<Vec2> {
+        let travel = &self.config.travel;
+        if !travel.enabled || self.config.filter != FilterKind::Ecpf {
+            return None;
+        }
+        let now = self.pelvis_track.back()?;
+        self.pelvis_track
+            .iter()
+            .rev()
+            .skip(1)
+            .take(travel.max_steps)
+            .map(|p| now - p)
+            .find(|d| d.norm() >= travel.distance_m)
+            .and_then(|d| d.try_normalize(1e-9))
+    }
+
     fn most_likely(&self, candidates: &[PoseEstimate]) -> Option<PoseEstimate> {
         use ecpf_core::Likelihood;
         let mut scratch = Default::default();
