@@ -675,8 +675,7 @@ impl BodyModel {
         // the limb, so it is the joint frame turned half a turn about x.
         let flip = rot_x(PI);
 
-        let world_from_pelvis_rot =
-            rot_z(s[dof::ROOT_YAW]) * rot_x(s[dof::ROOT_PITCH]) * rot_y(s[dof::ROOT_ROLL]);
+        let world_from_pelvis_rot = world_from_pelvis(s);
         let pelvis = Pt3::new(s[dof::ROOT_X], s[dof::ROOT_Y], s[dof::ROOT_Z]);
         let up = Vec3::z();
         let thorax = pelvis + world_from_pelvis_rot * (up * l.torso);
@@ -791,6 +790,12 @@ impl BodyModel {
     }
 }
 
+/// The pelvis frame's orientation in the world, `Rz(yaw)·Rx(pitch)·Ry(roll)` of the root
+/// rotation (see the state layout).
+pub fn world_from_pelvis(state: &BodyState) -> Rot3 {
+    rot_z(state[dof::ROOT_YAW]) * rot_x(state[dof::ROOT_PITCH]) * rot_y(state[dof::ROOT_ROLL])
+}
+
 /// The way the body faces, on the floor: the pelvis frame's forward (y) axis in the world
 /// without its vertical part, as a unit vector. It depends on the root yaw alone, since the
 /// root pitch is limited to ±90° (upright or bent, never upside down), so a body facing +y
@@ -899,7 +904,7 @@ impl BodyModel {
         s[dof::ROOT_PITCH] = r[(2, 1)].clamp(-1.0, 1.0).asin();
         s[dof::ROOT_ROLL] = (-r[(2, 0)]).atan2(r[(2, 2)]);
         s[dof::ROOT_YAW] = (-r[(0, 1)]).atan2(r[(1, 1)]);
-        let root = rot_z(s[dof::ROOT_YAW]) * rot_x(s[dof::ROOT_PITCH]) * rot_y(s[dof::ROOT_ROLL]);
+        let root = self::world_from_pelvis(&s);
         let to_pelvis = root.inverse();
 
         // Head: Rx(−flex)·Ry(lateral)·(0, 0, 1) = (sin l, sin f cos l, cos f cos l).

@@ -72,7 +72,7 @@
 use ecpf_core::lift::{
     DepthPrior, ScaleChoice, depth_orders, lift_joints_with_prior, mirror_interpretation,
 };
-use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3, dof};
+use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
 use image::{GrayImage, Rgb, RgbImage};
 
 use crate::error::{Result, VisionError};
@@ -458,10 +458,7 @@ fn exemplar_root_in_world(
     pelvis_uv: &Vec2,
     camera: &Camera,
 ) -> Option<Rot3> {
-    let pose = &exemplar.pose;
-    let world_from_pelvis = Rot3::from_axis_angle(&Vec3::z_axis(), pose[dof::ROOT_YAW])
-        * Rot3::from_axis_angle(&Vec3::x_axis(), pose[dof::ROOT_PITCH])
-        * Rot3::from_axis_angle(&Vec3::y_axis(), pose[dof::ROOT_ROLL]);
+    let world_from_pelvis = ecpf_core::world_from_pelvis(&exemplar.pose);
     let camera_from_pelvis = exemplar.camera_from_pelvis()?.to_rotation_matrix();
     let [rx, ry, rz] = exemplar.pelvis_ray_in_camera;
     let ray_in_exemplar_world =
