@@ -1,16 +1,4 @@
-//! The annealed particle filter of Deutscher, Blake & Reid (CVPR 2000).
-//!
-//! Each frame runs `M` layers. Layer `m` (0-based) resamples the set by the previous layer's
-//! weights (on layer 0: by the previous frame's final weights), diffuses every particle with
-//! Gaussian noise of standard deviation `σ · decay^m` (the base `σ` is the motion model), then
-//! weights it by `p(z | x)^β_m`. `β_m` is found by bisection so that the *survival rate*
-//! `N_eff / N` equals `α` (0.5 by default), which makes each layer sharpen the weights by the
-//! same amount whatever the scale of the likelihood. The estimate is the weighted mean of the
-//! last layer.
-//!
-//! With `decay = 1/√2` the noise scales are 1, 0.707, 0.5, 0.354, 0.25, … of the base, as in
-//! PARSEC's `bodytrack`. A frame costs `M · N` likelihood evaluations: compare it with a
-//! classic PF of `M · N` particles for equal work.
+//! The annealed particle filter of Deutscher, Blake & Reid (CVPR 2000): see [`AnnealedParticleFilter`].
 
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -187,7 +175,21 @@ pub struct AnnealingReport<const D: usize> {
     pub survival_rates: Vec<Real>,
 }
 
-/// The annealed particle filter. See the [module docs](self).
+/// The annealed particle filter.
+///
+/// The annealed particle filter of Deutscher, Blake & Reid (CVPR 2000).
+///
+/// Each frame runs `M` layers. Layer `m` (0-based) resamples the set by the previous layer's
+/// weights (on layer 0: by the previous frame's final weights), diffuses every particle with
+/// Gaussian noise of standard deviation `σ · decay^m` (the base `σ` is the motion model), then
+/// weights it by `p(z | x)^β_m`. `β_m` is found by bisection so that the *survival rate*
+/// `N_eff / N` equals `α` (0.5 by default), which makes each layer sharpen the weights by the
+/// same amount whatever the scale of the likelihood. The estimate is the weighted mean of the
+/// last layer.
+///
+/// With `decay = 1/√2` the noise scales are 1, 0.707, 0.5, 0.354, 0.25, … of the base, as in
+/// PARSEC's `bodytrack`. A frame costs `M · N` likelihood evaluations: compare it with a
+/// classic PF of `M · N` particles for equal work.
 #[derive(Debug, Clone)]
 pub struct AnnealedParticleFilter<const D: usize> {
     config: FilterConfig,

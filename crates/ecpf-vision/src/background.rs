@@ -1,62 +1,4 @@
-//! Silhouettes by background subtraction (paper §4.3): a per-pixel Gaussian-mixture background
-//! model after Stauffer & Grimson (CVPR 1999), classification against a uniform foreground
-//! density, morphological clean-up of the binary mask, and import of precomputed masks.
-//!
-//! # Model
-//!
-//! Every pixel holds `K` Gaussian components (default 3, at most 5), each with a weight `ω`, a
-//! per-channel mean `μ` (intensity levels, 0–255) and **one variance `σ²` shared by all channels
-//! of the component** (intensity levels², the isotropic covariance `σ² I` of Stauffer & Grimson).
-//! Frames are 8-bit gray (`C = 1`) or 8-bit RGB (`C = 3`).
-//!
-//! Online update of one pixel value `x` (see [`BackgroundModel::update`]):
-//!
-//! * `x` matches a component when its squared distance `d² = |x − μ|²` (summed over channels) is
-//!   below `λ² · C · σ²`, `λ` = [`BackgroundParams::match_sigmas`] (2.5): for a gray frame this is
-//!   "within 2.5 σ"; for colour it is OpenCV's original `BackgroundSubtractorMOG` test
-//!   (`d² < λ² Σ_c σ_c²`). The first match in the sorted order wins.
-//! * Weights: `ω_k ← (1 − α) ω_k + α M_k` (`M_k` = 1 for the matched component, else 0).
-//! * Matched component: `ρ = α / ω_k` (the common simplification of Stauffer & Grimson's
-//!   `ρ = α η(x; μ, σ)`, used e.g. by KaewTraKulPong & Bowden; clamped to ≤ 1),
-//!   `μ ← μ + ρ (x − μ)`, `σ² ← (1 − ρ) σ² + ρ |x − μ_new|² / C`, clamped to
-//!   [[`min_variance`](BackgroundParams::min_variance),
-//!   [`max_variance`](BackgroundParams::max_variance)].
-//! * No match: the least probable component (last in the order) is replaced by one with mean
-//!   `x`, variance [`initial_variance`](BackgroundParams::initial_variance) and weight
-//!   `max(initial_weight, α)`.
-//! * Weights are renormalised to sum 1 and components sorted by `ω / σ`, descending; the first
-//!   `B` components whose cumulative weight exceeds `T` =
-//!   [`background_ratio`](BackgroundParams::background_ratio) model the background.
-//!
-//! # Classification (paper §4.3)
-//!
-//! `p(x | bg) = Σ_{b ≤ B} ω_b N(x; μ_b, σ_b² I) / Σ_{b ≤ B} ω_b` is compared with the uniform
-//! foreground density `u = 256^−C` weighted by the prior `P_fg` =
-//! [`foreground_prior`](BackgroundParams::foreground_prior): a pixel is foreground when
-//! `P_fg · u > (1 − P_fg) · p(x | bg)`. An untrained pixel (no component yet) is foreground.
-//! Cast shadows are **not** modelled: a shadow that darkens the background beyond the model's
-//! spread is foreground.
-//!
-//! # Learning
-//!
-//! * From empty-scene background frames: call [`BackgroundModel::update`] on each, or better
-//!   [`BackgroundModel::learn_from_frames`], whose learning rate starts at `1/(t+1)` so that the
-//!   first frames are averaged (≈ sample mean and variance) instead of being absorbed at `α`.
-//! * From the sequence itself: the same online update on the frames as they stream
-//!   ([`BackgroundModel::classify_and_update_into`]). A person who stands still is absorbed
-//!   slowly: once the scene component's weight `(1 − ω_init)(1 − α)^t` drops below `T`, her
-//!   component joins the background set, after about `ln(T / (1 − ω_init)) / ln(1 − α)` frames
-//!   (≈ 30 frames, 1 s at 30 fps, with the defaults; lower `α` to keep her longer). A person who
-//!   keeps moving stays foreground. With [`learn_from_frames`] over a whole sequence of up to
-//!   `1/α` frames, the weights are the fractions of frames in which each value was seen, so the
-//!   walker stays foreground wherever the scene was visible in more than `T` of the frames.
-//!
-//! Storage is structure-of-arrays `f32` (weights `W·H·K`, means `W·H·K·C`, variances `W·H·K`),
-//! allocated once in [`BackgroundModel::new`]; no per-pixel or per-frame allocation follows.
-//! With the `rayon` feature rows are processed in parallel; results are bit-identical to the
-//! serial path because every pixel is independent.
-//!
-//! [`learn_from_frames`]: BackgroundModel::learn_from_frames
+//! Background subtraction: see [`BackgroundModel`].
 
 use crate::{Result, VisionError};
 use image::{DynamicImage, GrayImage, RgbImage};
@@ -543,8 +485,67 @@ fn swap_components(w: &mut [f32], m: &mut [f32], v: &mut [f32], c: usize, a: usi
     }
 }
 
-/// Per-pixel Gaussian-mixture background model (Stauffer & Grimson 1999); see the
-/// [module documentation](self) for the equations.
+/// Per-pixel Gaussian-mixture background model (Stauffer & Grimson 1999).
+///
+/// Silhouettes by background subtraction (paper §4.3): a per-pixel Gaussian-mixture background
+/// model after Stauffer & Grimson (CVPR 1999), classification against a uniform foreground
+/// density, morphological clean-up of the binary mask, and import of precomputed masks.
+///
+/// # Model
+///
+/// Every pixel holds `K` Gaussian components (default 3, at most 5), each with a weight `ω`, a
+/// per-channel mean `μ` (intensity levels, 0–255) and **one variance `σ²` shared by all channels
+/// of the component** (intensity levels², the isotropic covariance `σ² I` of Stauffer & Grimson).
+/// Frames are 8-bit gray (`C = 1`) or 8-bit RGB (`C = 3`).
+///
+/// Online update of one pixel value `x` (see [`BackgroundModel::update`]):
+///
+/// * `x` matches a component when its squared distance `d² = |x − μ|²` (summed over channels) is
+///   below `λ² · C · σ²`, `λ` = [`BackgroundParams::match_sigmas`] (2.5): for a gray frame this is
+///   "within 2.5 σ"; for colour it is OpenCV's original `BackgroundSubtractorMOG` test
+///   (`d² < λ² Σ_c σ_c²`). The first match in the sorted order wins.
+/// * Weights: `ω_k ← (1 − α) ω_k + α M_k` (`M_k` = 1 for the matched component, else 0).
+/// * Matched component: `ρ = α / ω_k` (the common simplification of Stauffer & Grimson's
+///   `ρ = α η(x; μ, σ)`, used e.g. by KaewTraKulPong & Bowden; clamped to ≤ 1),
+///   `μ ← μ + ρ (x − μ)`, `σ² ← (1 − ρ) σ² + ρ |x − μ_new|² / C`, clamped to
+///   [[`min_variance`](BackgroundParams::min_variance),
+///   [`max_variance`](BackgroundParams::max_variance)].
+/// * No match: the least probable component (last in the order) is replaced by one with mean
+///   `x`, variance [`initial_variance`](BackgroundParams::initial_variance) and weight
+///   `max(initial_weight, α)`.
+/// * Weights are renormalised to sum 1 and components sorted by `ω / σ`, descending; the first
+///   `B` components whose cumulative weight exceeds `T` =
+///   [`background_ratio`](BackgroundParams::background_ratio) model the background.
+///
+/// # Classification (paper §4.3)
+///
+/// `p(x | bg) = Σ_{b ≤ B} ω_b N(x; μ_b, σ_b² I) / Σ_{b ≤ B} ω_b` is compared with the uniform
+/// foreground density `u = 256^−C` weighted by the prior `P_fg` =
+/// [`foreground_prior`](BackgroundParams::foreground_prior): a pixel is foreground when
+/// `P_fg · u > (1 − P_fg) · p(x | bg)`. An untrained pixel (no component yet) is foreground.
+/// Cast shadows are **not** modelled: a shadow that darkens the background beyond the model's
+/// spread is foreground.
+///
+/// # Learning
+///
+/// * From empty-scene background frames: call [`BackgroundModel::update`] on each, or better
+///   [`BackgroundModel::learn_from_frames`], whose learning rate starts at `1/(t+1)` so that the
+///   first frames are averaged (≈ sample mean and variance) instead of being absorbed at `α`.
+/// * From the sequence itself: the same online update on the frames as they stream
+///   ([`BackgroundModel::classify_and_update_into`]). A person who stands still is absorbed
+///   slowly: once the scene component's weight `(1 − ω_init)(1 − α)^t` drops below `T`, her
+///   component joins the background set, after about `ln(T / (1 − ω_init)) / ln(1 − α)` frames
+///   (≈ 30 frames, 1 s at 30 fps, with the defaults; lower `α` to keep her longer). A person who
+///   keeps moving stays foreground. With [`learn_from_frames`] over a whole sequence of up to
+///   `1/α` frames, the weights are the fractions of frames in which each value was seen, so the
+///   walker stays foreground wherever the scene was visible in more than `T` of the frames.
+///
+/// Storage is structure-of-arrays `f32` (weights `W·H·K`, means `W·H·K·C`, variances `W·H·K`),
+/// allocated once in [`BackgroundModel::new`]; no per-pixel or per-frame allocation follows.
+/// With the `rayon` feature rows are processed in parallel; results are bit-identical to the
+/// serial path because every pixel is independent.
+///
+/// [`learn_from_frames`]: BackgroundModel::learn_from_frames
 #[derive(Debug, Clone)]
 pub struct BackgroundModel {
     params: BackgroundParams,

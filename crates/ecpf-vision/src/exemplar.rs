@@ -1,14 +1,4 @@
-//! Exemplars (§4.2 step 1): 2D views of known 3D poses with the prior knowledge EC-PF transfers
-//! to a frame: sampled edge points and their shape contexts, the 2D joints, each bone's
-//! relative depth, the view and the 3D pose.
-//!
-//! An [`ExemplarSet`] is saved as one versioned binary file ([`ExemplarSet::to_bytes`],
-//! [`ExemplarSet::from_bytes`]): a magic word, the format version, the shape-context settings,
-//! then each exemplar's points (with tangents), joints, depth labels, view, pose and source
-//! label, and an FNV-1a checksum of everything before it. Shape contexts are recomputed on
-//! load (a few ms per hundred exemplars), so the file holds no derived data. Every count is
-//! checked against the bytes that remain before anything is allocated, so a corrupted or
-//! hostile file is refused with an error, never a panic or a huge allocation.
+//! Exemplars and their file format: see [`ExemplarSet`].
 
 use ecpf_core::lift::{BONE_COUNT, DepthOrder};
 use ecpf_core::{BodyState, JOINT_COUNT, Pt2, Real, STATE_DIM};
@@ -91,6 +81,18 @@ impl Exemplar {
 }
 
 /// A set of exemplars with their shape contexts, ready for matching.
+///
+/// Exemplars (§4.2 step 1): 2D views of known 3D poses with the prior knowledge EC-PF transfers
+/// to a frame: sampled edge points and their shape contexts, the 2D joints, each bone's
+/// relative depth, the view and the 3D pose.
+///
+/// An [`ExemplarSet`] is saved as one versioned binary file ([`ExemplarSet::to_bytes`],
+/// [`ExemplarSet::from_bytes`]): a magic word, the format version, the shape-context settings,
+/// then each exemplar's points (with tangents), joints, depth labels, view, pose and source
+/// label, and an FNV-1a checksum of everything before it. Shape contexts are recomputed on
+/// load (a few ms per hundred exemplars), so the file holds no derived data. Every count is
+/// checked against the bytes that remain before anything is allocated, so a corrupted or
+/// hostile file is refused with an error, never a panic or a huge allocation.
 #[derive(Debug, Clone)]
 pub struct ExemplarSet {
     params: ShapeContextParams,
@@ -146,7 +148,7 @@ impl ExemplarSet {
         self.exemplars.is_empty()
     }
 
-    /// Serialises the set (see the [module docs](self) for the layout).
+    /// Serialises the set (see [`ExemplarSet`] for the layout).
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut w = Writer::default();
         w.bytes(EXEMPLAR_MAGIC);

@@ -578,8 +578,6 @@ impl Tracker {
         })
     }
 
-    /// The candidate whose state the frame's likelihood rates highest (`None` when none is
-    /// finite).
     /// The unit direction of the pelvis's travel on the floor up to the last estimate (see
     /// [`TravelConfig`]), `None` when it is off or the body has not moved far enough.
     fn travel_on_ground(&self) -> Option<Vec2> {
@@ -598,6 +596,8 @@ impl Tracker {
             .and_then(|d| d.try_normalize(1e-9))
     }
 
+    /// The candidate whose state the frame's likelihood rates highest (`None` when none is
+    /// finite).
     fn most_likely(&self, candidates: &[PoseEstimate]) -> Option<PoseEstimate> {
         use ecpf_core::Likelihood;
         let mut scratch = Default::default();
