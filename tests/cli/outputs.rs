@@ -80,6 +80,8 @@ fn run_writes_every_output_and_they_read_back() {
         "mean_error_mm",
         "median_error_mm",
         "max_error_mm",
+        "root_aligned_mean_error_mm",
+        "pelvis_depth_mean_abs_error_mm",
         "fps",
         "fps_excluding_decode",
         "seconds",
@@ -184,6 +186,11 @@ fn run_writes_every_output_and_they_read_back() {
         if message.channel.topic.ends_with("/image") {
             assert_eq!(schema.name, "foxglove.CompressedImage");
             assert_eq!(value["format"], "jpeg");
+        }
+        if message.channel.topic == "/ecpf/error" {
+            for field in ["error_mm", "root_aligned_error_mm", "pelvis_depth_error_mm"] {
+                assert!(value[field].as_f64().is_some(), "{field} missing: {value}");
+            }
         }
         *counts.entry(message.channel.topic.clone()).or_default() += 1;
     }
@@ -360,10 +367,30 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
             "confidence",
             "observed",
             "initialized",
-            "exemplar_error_mm"
+            "exemplar_error_mm",
+            "root_aligned_error_mm",
+            "pelvis_depth_error_mm"
         ]
     );
     assert_eq!(rows.len(), 8);
+    // Both parts are filled in where the error is, within what the error allows: the pelvis
+    // is off by at most the sum of the 15 joint errors, and aligning it moves every joint by
+    // that much at most.
+    for row in &rows {
+        let value = |name: &str| -> f64 {
+            row[header.iter().position(|h| h == name).unwrap()]
+                .parse()
+                .unwrap()
+        };
+        let error = value("error_mm");
+        let (aligned, depth) = (
+            value("root_aligned_error_mm"),
+            value("pelvis_depth_error_mm"),
+        );
+        assert!(aligned.is_finite() && depth.is_finite(), "{row:?}");
+        assert!(depth.abs() <= 15.0 * error + 1e-6, "{depth} vs {error}");
+        assert!(aligned <= 16.0 * error + 1e-6, "{aligned} vs {error}");
+    }
     // A folder that cannot be created is reported at once, before any frame is tracked.
     let missing = dir.join("no-such-parent").join("results");
     let started = std::time::Instant::now();

@@ -812,6 +812,13 @@ fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
         mm(report.max_error_mm),
         report.skipped_frames
     );
+    if report.mean_error_mm.is_some() {
+        println!(
+            "  posture (pelvises aligned): mean {}; pelvis along camera 0's line of sight: mean {} off",
+            mm(report.root_aligned_mean_error_mm),
+            mm(report.pelvis_depth_mean_abs_error_mm),
+        );
+    }
     if !report.unobserved_frames.is_empty() {
         let frames = &report.unobserved_frames;
         let list: Vec<String> = frames.iter().take(8).map(|n| n.to_string()).collect();

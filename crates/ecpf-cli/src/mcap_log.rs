@@ -7,7 +7,7 @@
 //! | --- | --- | --- |
 //! | `/ecpf/estimate` | `ecpf.Estimate` | the 15 joints (world, m, z up) with their posterior std (mm), the 25 state values, the exemplar confidence, whether the frame was observed |
 //! | `/ecpf/ground_truth` | `ecpf.Joints` | the 15 true joints, where the take has them |
-//! | `/ecpf/error` | `ecpf.Error` | the mean joint error (mm) and the reprojection error per camera (px) |
+//! | `/ecpf/error` | `ecpf.Error` | the mean joint error (mm), its posture part (pelvises aligned, mm) and the pelvis's signed error along camera 0's line of sight (mm), and the reprojection error per camera (px) |
 //! | `/camera/<name>/image` | `foxglove.CompressedImage` | the camera's frame as JPEG, for each tracked camera |
 //!
 //! The file is written under a temporary name and renamed when [`FrameSink::finish`] has
@@ -90,6 +90,8 @@ fn error_schema() -> serde_json::Value {
             "frame": {"type": "integer"},
             "time_s": {"type": "number"},
             "error_mm": {"type": "number", "description": "mean 3D joint error, mm"},
+            "root_aligned_error_mm": {"type": "number", "description": "mean 3D joint error with the pelvises made to coincide, mm"},
+            "pelvis_depth_error_mm": {"type": "number", "description": "signed pelvis error along camera 0's line of sight, mm (positive: too far)"},
             "reprojection_px": {"type": "object", "description": "mean 2D error per camera, px"}
         }
     })
@@ -252,6 +254,8 @@ impl FrameSink for McapWriter {
         if let Some(e) = record.error {
             let mut msg = base.clone();
             msg["error_mm"] = json!(e.error_mm);
+            msg["root_aligned_error_mm"] = json!(e.root_aligned_error_mm);
+            msg["pelvis_depth_error_mm"] = json!(e.pelvis_depth_error_mm);
             msg["reprojection_px"] = serde_json::Value::Object(
                 self.camera_names
                     .iter()

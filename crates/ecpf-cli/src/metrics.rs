@@ -2,6 +2,12 @@
 //! joints in millimetres and the mean 2D reprojection error in pixels per camera; per sequence,
 //! mean, median, p90, max, the share of frames under 100 mm and the frames skipped for missing
 //! ground truth.
+//!
+//! A monocular tracker's error has two parts that fail for different reasons, so each frame
+//! also reports them apart: the posture ([`root_aligned_error_mm`], the error with the
+//! pelvises made to coincide, the "root-relative" error of the monocular literature) and the
+//! distance ([`pelvis_depth_error_mm`], the pelvis's signed error along the first camera's line
+//! of sight, which one view sees only through the body's size and its feet on the floor).
 
 use ecpf_core::{Camera, Real};
 use serde::Serialize;
@@ -11,6 +17,21 @@ use crate::source::Joints;
 /// Mean 3D distance between corresponding joints, mm (the HumanEva error of one frame).
 pub fn joint_error_mm(estimate: &Joints, truth: &Joints) -> Real {
     ecpf_core::mean_joint_error_mm(estimate, truth)
+}
+
+/// Mean 3D distance between corresponding joints after moving the estimate so its pelvis is
+/// the truth's, mm: the error of the posture alone, wherever the body is
+/// ([`ecpf_core::root_aligned_joint_error_mm`]).
+pub fn root_aligned_error_mm(estimate: &Joints, truth: &Joints) -> Real {
+    ecpf_core::root_aligned_joint_error_mm(estimate, truth)
+}
+
+/// Signed error of the estimated pelvis along `camera`'s line of sight through the true
+/// pelvis, mm: positive when the estimate is too far. `None` when the true pelvis is at the
+/// camera centre.
+pub fn pelvis_depth_error_mm(camera: &Camera, estimate: &Joints, truth: &Joints) -> Option<Real> {
+    let ray = (truth[0] - camera.center_in_world()).try_normalize(1e-9)?;
+    Some(1000.0 * (estimate[0] - truth[0]).dot(&ray))
 }
 
 /// Mean 2D distance between the projections of corresponding joints in `camera`, px, over the
@@ -34,28 +55,45 @@ pub struct FrameError {
     pub frame: i64,
     /// Mean 3D joint error, mm; `None` where the frame has no ground truth.
     pub error_mm: Option<Real>,
+    /// Mean 3D joint error with the pelvises made to coincide, mm ([`root_aligned_error_mm`]).
+    pub root_aligned_error_mm: Option<Real>,
+    /// Signed pelvis error along the first camera's line of sight, mm
+    /// ([`pelvis_depth_error_mm`]).
+    pub pelvis_depth_error_mm: Option<Real>,
     /// Mean 2D reprojection error per camera, px; `None` per camera where it cannot be
     /// computed, empty where the frame has no ground truth.
     pub reprojection_px: Vec<Option<Real>>,
 }
 
 impl FrameError {
-    /// The errors of `estimate` against `truth` (if any) in every camera.
+    /// The errors of `estimate` against `truth` (if any) in every camera (the first camera's
+    /// line of sight for the pelvis depth).
     pub fn new(frame: i64, estimate: &Joints, truth: Option<&Joints>, cameras: &[Camera]) -> Self {
         match truth {
             Some(t) => Self {
                 frame,
                 error_mm: Some(joint_error_mm(estimate, t)),
+                root_aligned_error_mm: Some(root_aligned_error_mm(estimate, t)),
+                pelvis_depth_error_mm: cameras
+                    .first()
+                    .and_then(|c| pelvis_depth_error_mm(c, estimate, t)),
                 reprojection_px: cameras
                     .iter()
                     .map(|c| reprojection_error_px(c, estimate, t))
                     .collect(),
             },
-            None => Self {
-                frame,
-                error_mm: None,
-                reprojection_px: Vec::new(),
-            },
+            None => Self::without_truth(frame),
+        }
+    }
+
+    /// A frame with no error figures (no ground truth or no estimate).
+    pub fn without_truth(frame: i64) -> Self {
+        Self {
+            frame,
+            error_mm: None,
+            root_aligned_error_mm: None,
+            pelvis_depth_error_mm: None,
+            reprojection_px: Vec::new(),
         }
     }
 }
@@ -79,6 +117,10 @@ pub struct ErrorSummary {
     pub max_mm: Option<Real>,
     /// Share of evaluated frames with an error under 100 mm, in [0, 1].
     pub share_under_100mm: Option<Real>,
+    /// Mean root-aligned (posture) error, mm.
+    pub root_aligned_mean_mm: Option<Real>,
+    /// Mean absolute pelvis error along the first camera's line of sight, mm.
+    pub pelvis_depth_mean_abs_mm: Option<Real>,
 }
 
 /// The `q`-quantile (0 ≤ q ≤ 1) of sorted values by linear interpolation between closest ranks
@@ -106,6 +148,14 @@ impl ErrorSummary {
         let evaluated = values.len();
         let mean = (evaluated > 0).then(|| values.iter().sum::<Real>() / evaluated as Real);
         let under = values.iter().filter(|&&v| v < 100.0).count();
+        let mean_of = |part: fn(&FrameError) -> Option<Real>| {
+            let v: Vec<Real> = frames
+                .iter()
+                .filter_map(part)
+                .filter(|v| v.is_finite())
+                .collect();
+            (!v.is_empty()).then(|| v.iter().sum::<Real>() / v.len() as Real)
+        };
         Self {
             frames: frames.len(),
             evaluated,
@@ -115,6 +165,8 @@ impl ErrorSummary {
             p90_mm: quantile_sorted(&values, 0.9),
             max_mm: values.last().copied(),
             share_under_100mm: (evaluated > 0).then(|| under as Real / evaluated as Real),
+            root_aligned_mean_mm: mean_of(|f| f.root_aligned_error_mm),
+            pelvis_depth_mean_abs_mm: mean_of(|f| f.pelvis_depth_error_mm.map(Real::abs)),
         }
     }
 }

@@ -7,7 +7,7 @@
 //! | --- | --- |
 //! | `joints.csv` | `frame,time_s,joint,x_mm,y_mm,z_mm,std_mm`: each estimated joint in the world frame (mm, z up) and its posterior standard deviation over the particles (mm); frames without an estimate have no rows |
 //! | `pose.csv` | `frame,time_s` and the 25 state values named as in [`ecpf_core::DOF_NAMES`] (m and rad) |
-//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm`; the last is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); empty cells where there is no ground truth or estimate |
+//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the last two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`crate::metrics`]; empty cells where there is no ground truth or estimate |
 //! | `summary.json` | the [`RunReport`]: identical for identical inputs, seed and threads |
 //! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
 //! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
@@ -73,6 +73,10 @@ pub struct RunReport {
     pub max_error_mm: Option<f64>,
     /// Share of evaluated frames under 100 mm.
     pub share_under_100mm: Option<f64>,
+    /// Mean error with the pelvises made to coincide (the posture alone), mm.
+    pub root_aligned_mean_error_mm: Option<f64>,
+    /// Mean absolute error of the pelvis along camera 0's line of sight, mm.
+    pub pelvis_depth_mean_abs_error_mm: Option<f64>,
     /// Frames without an observation the filter could use.
     pub unobserved_frames: Vec<i64>,
     /// Frames where the track was (re-)initialised.
@@ -97,6 +101,8 @@ impl RunReport {
             p90_error_mm: e.p90_mm,
             max_error_mm: e.max_mm,
             share_under_100mm: e.share_under_100mm,
+            root_aligned_mean_error_mm: e.root_aligned_mean_mm,
+            pelvis_depth_mean_abs_error_mm: e.pelvis_depth_mean_abs_mm,
             unobserved_frames: summary.unobserved.clone(),
             initialized_frames: summary.initialized.clone(),
             likelihood_evaluations_per_frame: summary.evaluations_per_frame,
@@ -215,7 +221,8 @@ impl ResultsWriter {
             .collect();
         errors.write_all(
             format!(
-                "frame,time_s,error_mm,{},confidence,observed,initialized,exemplar_error_mm\n",
+                "frame,time_s,error_mm,{},confidence,observed,initialized,exemplar_error_mm,\
+                 root_aligned_error_mm,pelvis_depth_error_mm\n",
                 camera_columns.join(",")
             )
             .as_bytes(),
@@ -390,13 +397,15 @@ impl FrameSink for ResultsWriter {
         };
         files.errors.write_all(
             format!(
-                "{n},{t},{},{},{},{},{},{}\n",
+                "{n},{t},{},{},{},{},{},{},{},{}\n",
                 cell(error.and_then(|e| e.error_mm)),
                 reprojection.join(","),
                 r.confidence,
                 u8::from(r.observed),
                 u8::from(r.initialized),
-                cell(exemplar_error_mm)
+                cell(exemplar_error_mm),
+                cell(error.and_then(|e| e.root_aligned_error_mm)),
+                cell(error.and_then(|e| e.pelvis_depth_error_mm)),
             )
             .as_bytes(),
         )?;

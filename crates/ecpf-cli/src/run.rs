@@ -395,11 +395,7 @@ fn track_frames(
                 state.estimated += 1;
                 FrameError::new(number, est, truth.as_ref(), &eval_cameras)
             }
-            None => FrameError {
-                frame: number,
-                error_mm: None,
-                reprojection_px: Vec::new(),
-            },
+            None => FrameError::without_truth(number),
         };
         sink.frame(&FrameRecord {
             number,

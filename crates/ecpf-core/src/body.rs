@@ -811,6 +811,13 @@ pub fn mean_joint_error_mm(a: &[Pt3; JOINT_COUNT], b: &[Pt3; JOINT_COUNT]) -> Re
     1000.0 * a.iter().zip(b).map(|(p, q)| (p - q).norm()).sum::<Real>() / JOINT_COUNT as Real
 }
 
+/// [`mean_joint_error_mm`] after moving `a` so that its pelvis is `b`'s: the error of the
+/// posture alone, wherever the body is (the "root-relative" error of monocular trackers).
+pub fn root_aligned_joint_error_mm(a: &[Pt3; JOINT_COUNT], b: &[Pt3; JOINT_COUNT]) -> Real {
+    let offset = b[0] - a[0];
+    mean_joint_error_mm(&a.map(|p| p + offset), b)
+}
+
 impl BodyModel {
     /// [`mean_joint_error_mm`] between the joints of two states of this body.
     pub fn joint_error_mm(&self, a: &BodyState, b: &BodyState) -> Real {

@@ -70,7 +70,7 @@ pub use annealed::{AnnealedParticleFilter, AnnealingConfig, AnnealingReport, ann
 pub use body::{
     BodyModel, BodyShape, BodyState, DOF_NAMES, JOINT_COUNT, Joint, SEGMENT_COUNT, STATE_DIM,
     Segment, SegmentLengths, SegmentRadii, Skeleton, body_state_space, dof, facing_on_ground,
-    mean_joint_error_mm, world_from_pelvis,
+    mean_joint_error_mm, root_aligned_joint_error_mm, world_from_pelvis,
 };
 pub use camera::{Camera, Distortion, Intrinsics, MIN_DEPTH_M, ROTATION_TOLERANCE};
 pub use conditional::{BlendConfig, ConditionalTransition, match_confidence};

@@ -187,8 +187,7 @@ impl From<BodyState> for PosePrior {
 pub fn root_aligned_distance(model: &BodyModel, a: &BodyState, b: &BodyState) -> Real {
     let ja = model.forward_kinematics(a).joints_in_world;
     let jb = model.forward_kinematics(b).joints_in_world;
-    let offset = ja[0] - jb[0];
-    ecpf_core::mean_joint_error_mm(&ja, &jb.map(|q| q + offset)) / 1000.0
+    ecpf_core::root_aligned_joint_error_mm(&jb, &ja) / 1000.0
 }
 
 /// The exemplar pose of one frame.
