@@ -54,10 +54,10 @@ fn summary_statistics_skip_frames_without_ground_truth() {
             error_mm: Some(e),
             root_aligned_error_mm: Some(e / 2.0),
             pelvis_depth_error_mm: Some(if i % 2 == 0 { -e } else { e }),
-            ..FrameError::without_truth(i as i64 + 1)
+            ..FrameError::without_figures(i as i64 + 1)
         })
         .collect();
-    frames.push(FrameError::without_truth(6));
+    frames.push(FrameError::without_figures(6));
     let s = ErrorSummary::from_frames(&frames);
     assert_eq!((s.frames, s.evaluated, s.skipped), (6, 5, 1));
     assert_eq!(s.mean_mm, Some(50.0));

@@ -82,12 +82,12 @@ impl FrameError {
                     .map(|c| reprojection_error_px(c, estimate, t))
                     .collect(),
             },
-            None => Self::without_truth(frame),
+            None => Self::without_figures(frame),
         }
     }
 
-    /// A frame with no error figures (no ground truth or no estimate).
-    pub fn without_truth(frame: i64) -> Self {
+    /// A frame with no error figures: no ground truth, or no estimate to score.
+    pub fn without_figures(frame: i64) -> Self {
         Self {
             frame,
             error_mm: None,

@@ -395,7 +395,7 @@ fn track_frames(
                 state.estimated += 1;
                 FrameError::new(number, est, truth.as_ref(), &eval_cameras)
             }
-            None => FrameError::without_truth(number),
+            None => FrameError::without_figures(number),
         };
         sink.frame(&FrameRecord {
             number,
