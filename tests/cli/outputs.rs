@@ -318,6 +318,25 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
         parsed.tracker.likelihood,
         ConfigFile::default().tracker.likelihood
     );
+    // A table that names one key keeps the tracker's defaults for the others, also where
+    // the table's own type has other defaults (the likelihood's scale, the floor's weight).
+    std::fs::write(
+        &path,
+        "[tracker.likelihood]\nedge_step_px = 4.0\n[tracker.likelihood.ground]\nsigma_below_m = 0.05\n",
+    )
+    .unwrap();
+    let parsed = ConfigFile::load(&path).unwrap();
+    let mut expected = ConfigFile::default();
+    expected.tracker.likelihood.edge_step_px = 4.0;
+    expected.tracker.likelihood.ground.sigma_below_m = 0.05;
+    assert_eq!(parsed, expected);
+    assert_ne!(
+        expected.tracker.likelihood,
+        ecpf_vision::LikelihoodParams {
+            edge_step_px: 4.0,
+            ..Default::default()
+        }
+    );
 }
 
 #[test]

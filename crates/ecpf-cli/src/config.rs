@@ -24,6 +24,18 @@ pub struct ConfigFile {
     pub matching: MatchParams,
 }
 
+/// Copies every key of `file` into `base`, descending into tables that both have.
+fn merge_into(base: &mut toml::Table, file: toml::Table) {
+    for (key, value) in file {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(f)) => merge_into(b, f),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 /// The header `ecpf config` prints above the defaults.
 const HEADER: &str = "\
 # ecpf tuning parameters, with their defaults (`ecpf config`).
@@ -40,8 +52,13 @@ impl ConfigFile {
     }
 
     /// Parses `text` (the contents of `path`, which only names errors) and checks every value.
+    /// What the file names replaces the default key by key, at any depth: a table that names
+    /// one key keeps the tracker's defaults for the others (whose own types' defaults differ,
+    /// e.g. the likelihood's `scale`).
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let config: ConfigFile = toml::from_str(text).map_err(|e| {
+        // Read as the file's own type first: unknown keys, wrong types and syntax errors are
+        // reported with their line.
+        let _: ConfigFile = toml::from_str(text).map_err(|e| {
             let location = match e.span() {
                 Some(span) => {
                     let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
@@ -54,6 +71,20 @@ impl ConfigFile {
                 location,
                 message: e.message().trim().to_string(),
             }
+        })?;
+        let merged = (|| {
+            let file: toml::Table = toml::from_str(text).map_err(|e| e.message().to_string())?;
+            let mut merged =
+                toml::Table::try_from(ConfigFile::default()).map_err(|e| e.to_string())?;
+            merge_into(&mut merged, file);
+            toml::Value::Table(merged)
+                .try_into::<ConfigFile>()
+                .map_err(|e| e.message().to_string())
+        })();
+        let config = merged.map_err(|message| SequenceError::Invalid {
+            path: path.to_path_buf(),
+            location: "TOML".to_string(),
+            message: message.trim().to_string(),
         })?;
         config.validate(path)?;
         Ok(config)
