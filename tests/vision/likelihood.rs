@@ -248,6 +248,13 @@ fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
             "{along}: {t:?}"
         );
     }
+    // The stance term depends on the posture alone: the shift along the ray left it as it was.
+    let stance = with.terms(&truth, &views).stance;
+    for along in [-0.3, 0.3] {
+        let mut x = truth;
+        x[ecpf_core::dof::ROOT_X] += along;
+        assert!((with.terms(&x, &views).stance - stance).abs() < 1e-12);
+    }
     let bad = LikelihoodParams {
         ground: ecpf_vision::GroundParams {
             sigma_below_m: 0.0,
@@ -257,4 +264,77 @@ fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
     };
     let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
     assert!(err.to_string().contains("ground.sigma_below_m"), "{err}");
+}
+
+#[test]
+fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
+    use ecpf_core::{Joint, dof};
+    let model = BodyModel::default();
+    let camera = Camera::look_at(
+        "cam1",
+        644,
+        484,
+        *format_camera().intrinsics(),
+        Pt3::new(1.0, -5.5, 1.9),
+        Pt3::new(0.0, 0.0, 0.9),
+    )
+    .unwrap();
+    let ground = ecpf_vision::GroundParams {
+        weight: 2.0,
+        ..Default::default()
+    };
+    let with = ImageLikelihood::new(
+        model.clone(),
+        vec![camera.clone()],
+        LikelihoodParams { ground, ..params() },
+    )
+    .unwrap();
+    let rest = model.rest_joints();
+    let standing_leg = rest[Joint::Pelvis.index()].z - rest[Joint::LAnkle.index()].z;
+    assert!(standing_leg > 0.7, "{standing_leg}");
+    // Straight legs cost nothing; bending both knees by the same angle lowers the pelvis
+    // towards the ankles and costs weight · ½ (shortfall / σ)².
+    let mut straight = BodyState::zeros();
+    straight[dof::ROOT_Z] = 0.9;
+    let views = vec![rendered_view(&model, &camera, &straight)];
+    assert!(with.terms(&straight, &views).stance < 1e-12);
+    let mut previous = 0.0;
+    for knee in [0.2, 0.4, 0.8] {
+        let mut bent = straight;
+        bent[dof::L_KNEE_FLEX] = knee;
+        bent[dof::R_KNEE_FLEX] = knee;
+        let joints = model.forward_kinematics(&bent).joints_in_world;
+        let extension = bent[dof::ROOT_Z]
+            - joints[Joint::LAnkle.index()]
+                .z
+                .min(joints[Joint::RAnkle.index()].z);
+        let shortfall = standing_leg - extension;
+        assert!(shortfall > 0.0, "{knee}: {extension}");
+        let expected = 2.0 * 0.5 * (shortfall / ground.leg_sigma_m).powi(2);
+        let t = with.terms(&bent, &views);
+        assert!((t.stance - expected).abs() < 1e-9, "{knee}: {t:?}");
+        assert!(t.stance > previous);
+        previous = t.stance;
+        assert_eq!(ground.stance_penalty(extension, standing_leg), expected);
+    }
+    // One straight leg is enough: it is the lower ankle's leg that is judged.
+    let mut one = straight;
+    one[dof::R_KNEE_FLEX] = 0.8;
+    assert!(with.terms(&one, &views).stance < 1e-12);
+    // Off with the rest of the floor prior.
+    let camera_copy = camera.clone();
+    let without = ImageLikelihood::new(model, vec![camera], params()).unwrap();
+    let mut bent = straight;
+    bent[dof::L_KNEE_FLEX] = 0.5;
+    bent[dof::R_KNEE_FLEX] = 0.5;
+    assert_eq!(without.terms(&bent, &views).stance, 0.0);
+    let bad = LikelihoodParams {
+        ground: ecpf_vision::GroundParams {
+            leg_sigma_m: 0.0,
+            ..ground
+        },
+        ..params()
+    };
+    let err = ImageLikelihood::new(BodyModel::default(), vec![camera_copy], bad).unwrap_err();
+    assert!(err.to_string().contains("ground.leg_sigma_m"), "{err}");
 }

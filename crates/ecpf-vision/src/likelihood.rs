@@ -30,12 +30,25 @@
 //! ([`ecpf_core::BodyShape::ankle_height_m`]) and `σ` = `sigma_below_m` under it (sinking into
 //! the floor) or `sigma_above_m` over it (the float phase of running, a step up). Seen from
 //! above, a shift along the line of sight moves the feet up or down, so the prior pins the
-//! depth that the images leave loose. It is not an image term: it is counted once, not per
-//! camera. Points that fall outside the image read `p = 0`, so a
+//! depth that the images leave loose.
+//!
+//! The same prior keeps the leg on the floor nearly straight, as it is when a person stands,
+//! walks or runs: `stance = weight · ½ (max(0, e₀ − e)/σ_leg)²`, with `e` the pelvis's height
+//! above the lower ankle and `e₀` the standing leg's (the rest pose's,
+//! [`ecpf_core::BodyModel::rest_joints`]); `σ_leg` is [`GroundParams::leg_sigma_m`]. One view
+//! cannot tell a leg swung in the image plane from one swung towards or away from the camera
+//! by the same foreshortening, and the readings that tilt the legs out of the image plane more
+//! than the truth shorten them vertically: on the built-in `walk` the per-frame estimates put
+//! the pelvis 2.2 cm nearer the lower ankle than the truth's 0.80 m (the standing leg's is
+//! 0.83 m). On the nine held-apart takes the term took the sum of EC-PF's mean errors from
+//! 1 496 to 1 387 mm (particle seed 0) and from 1 501 to 1 446 mm (seed 5). Neither term is an
+//! image term: each is counted once, not per camera. Points that fall outside the image read `p = 0`, so a
 //! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
 //! (as in the paper and in PARSEC's bodytrack).
 
-use ecpf_core::{BodyModel, BodyState, Camera, Likelihood, Pt2, Pt3, Real, Segment, Vec3};
+use ecpf_core::{
+    BodyModel, BodyState, Camera, Joint, Likelihood, Pt2, Pt3, Real, Segment, Vec3, dof,
+};
 use image::GrayImage;
 
 use crate::edges::EdgeMap;
@@ -74,6 +87,9 @@ pub struct GroundParams {
     pub sigma_below_m: Real,
     /// Spread of the lower ankle's height over its standing height, m.
     pub sigma_above_m: Real,
+    /// Spread of the pelvis's height above the lower ankle under the standing leg's, m (the
+    /// stance term; see the module docs).
+    pub leg_sigma_m: Real,
 }
 
 impl Default for GroundParams {
@@ -82,6 +98,7 @@ impl Default for GroundParams {
             weight: 0.0,
             sigma_below_m: 0.03,
             sigma_above_m: 0.06,
+            leg_sigma_m: 0.03,
         }
     }
 }
@@ -97,6 +114,13 @@ impl GroundParams {
             self.sigma_above_m
         };
         self.weight * 0.5 * (d / sigma) * (d / sigma)
+    }
+
+    /// The stance penalty `weight · ½ (max(0, e₀ − e)/σ_leg)²` for the pelvis at
+    /// `extension_m` above the lower ankle, with the standing leg's `standing_m`.
+    pub fn stance_penalty(&self, extension_m: Real, standing_m: Real) -> Real {
+        let shortfall = (standing_m - extension_m).max(0.0) / self.leg_sigma_m;
+        self.weight * 0.5 * shortfall * shortfall
     }
 }
 
@@ -150,6 +174,7 @@ impl LikelihoodParams {
         for (name, v) in [
             ("ground.sigma_below_m", self.ground.sigma_below_m),
             ("ground.sigma_above_m", self.ground.sigma_above_m),
+            ("ground.leg_sigma_m", self.ground.leg_sigma_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(VisionError::InvalidParameter {
@@ -259,6 +284,8 @@ pub struct LikelihoodTerms {
     pub uncovered: Real,
     /// The floor-contact penalty, weighted (0 when [`GroundParams::weight`] is 0).
     pub ground: Real,
+    /// The stance-leg penalty, weighted (0 when [`GroundParams::weight`] is 0).
+    pub stance: Real,
 }
 
 /// The §4.3 likelihood over one or more calibrated cameras. It implements
@@ -271,6 +298,8 @@ pub struct ImageLikelihood {
     params: LikelihoodParams,
     /// The model's standing ankle height, m (the floor prior's `h₀`).
     standing_ankle_m: Real,
+    /// The pelvis's height above the ankles in the rest pose, m (the stance term's `e₀`).
+    standing_leg_m: Real,
 }
 
 /// A projected cylinder in one camera, for the uncovered-foreground test: a 2D capsule, px.
@@ -340,8 +369,13 @@ impl ImageLikelihood {
         if cameras.is_empty() {
             return Err(VisionError::Empty { what: "cameras" });
         }
+        let rest = model.rest_joints();
+        let lowest_ankle = rest[Joint::LAnkle.index()]
+            .z
+            .min(rest[Joint::RAnkle.index()].z);
         Ok(Self {
             standing_ankle_m: model.shape().ankle_height_m(),
+            standing_leg_m: rest[Joint::Pelvis.index()].z - lowest_ankle,
             model,
             cameras,
             params,
@@ -382,6 +416,10 @@ impl ImageLikelihood {
             let ankle = |s: Segment| cylinders[s.index()].end_in_world.z;
             let lower = ankle(Segment::LCalf).min(ankle(Segment::RCalf));
             terms.ground = self.params.ground.penalty(lower, self.standing_ankle_m);
+            terms.stance = self
+                .params
+                .ground
+                .stance_penalty(state[dof::ROOT_Z] - lower, self.standing_leg_m);
         }
         for (camera, view) in self.cameras.iter().zip(views) {
             let t = self.camera_terms(camera, &cylinders, view, scratch);
@@ -506,6 +544,7 @@ impl ImageLikelihood {
             silhouette: 0.0,
             uncovered: 0.0,
             ground: 0.0,
+            stance: 0.0,
         };
         if mask.is_some() {
             // A silhouette sample is 0 or 1, so (1 − p_s)² is 1 exactly on a miss.
@@ -624,5 +663,6 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
                 + p.silhouette_weight * t.silhouette
                 + p.uncovered_weight * t.uncovered)
             - t.ground
+            - t.stance
     }
 }
