@@ -156,3 +156,27 @@ fn inverse_kinematics_refuses_degenerate_joints() {
             .is_none()
     );
 }
+
+#[test]
+fn joint_errors_are_mean_distances_in_mm_and_root_alignment_removes_the_offset() {
+    use ecpf_core::{Vec3, mean_joint_error_mm, root_aligned_joint_error_mm};
+    let model = BodyModel::default();
+    let mut state = BodyState::zeros();
+    state[dof::ROOT_Z] = 0.9;
+    state[dof::L_KNEE_FLEX] = 0.7;
+    let a = model.forward_kinematics(&state).joints_in_world;
+    // The whole body 0.3 m away: every joint 300 mm off, the posture not at all.
+    let shift = Vec3::new(0.1, -0.2, 0.2);
+    let moved = a.map(|p| p + shift);
+    assert!((mean_joint_error_mm(&moved, &a) - 1000.0 * shift.norm()).abs() < 1e-9);
+    assert!(root_aligned_joint_error_mm(&moved, &a).abs() < 1e-9);
+    // One joint 15 cm off: 150 / 15 mm on average, with or without the alignment.
+    let mut bent = a;
+    bent[Joint::LAnkle.index()].y += 0.15;
+    assert!((mean_joint_error_mm(&bent, &a) - 10.0).abs() < 1e-9);
+    assert!((root_aligned_joint_error_mm(&bent, &a) - 10.0).abs() < 1e-9);
+    // Both: the alignment leaves the posture's part alone.
+    let both = bent.map(|p| p + shift);
+    assert!((root_aligned_joint_error_mm(&both, &a) - 10.0).abs() < 1e-9);
+    assert!(mean_joint_error_mm(&both, &a) > 290.0);
+}

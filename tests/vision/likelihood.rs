@@ -338,3 +338,69 @@ fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
     let err = ImageLikelihood::new(BodyModel::default(), vec![camera_copy], bad).unwrap_err();
     assert!(err.to_string().contains("ground.leg_sigma_m"), "{err}");
 }
+
+#[test]
+fn the_posture_prior_lets_the_upper_arms_hang() {
+    use ecpf_core::dof;
+    let model = BodyModel::default();
+    let camera = Camera::look_at(
+        "cam1",
+        644,
+        484,
+        *format_camera().intrinsics(),
+        Pt3::new(1.0, -5.5, 1.9),
+        Pt3::new(0.0, 0.0, 0.9),
+    )
+    .unwrap();
+    let posture = ecpf_vision::PostureParams {
+        weight: 2.0,
+        ..Default::default()
+    };
+    assert_eq!(LikelihoodParams::default().posture.weight, 0.0);
+    let with = ImageLikelihood::new(
+        model.clone(),
+        vec![camera.clone()],
+        LikelihoodParams {
+            posture,
+            ..params()
+        },
+    )
+    .unwrap();
+    let mut down = BodyState::zeros();
+    down[dof::ROOT_Z] = 0.9;
+    let views = vec![rendered_view(&model, &camera, &down)];
+    assert!(with.terms(&down, &views).posture < 1e-12);
+    // Raising one upper arm by a (flexion of an upright body) costs weight · ½ (a/σ)², both
+    // arms twice that; the elbow and the body's place do not count.
+    for a in [0.3, 0.8, 1.5] {
+        let mut raised = down;
+        raised[dof::L_SHOULDER_FLEX] = a;
+        raised[dof::L_ELBOW_FLEX] = 1.0;
+        raised[dof::ROOT_X] += 0.4;
+        let expected = 2.0 * 0.5 * (a / posture.upper_arm_sigma_rad).powi(2);
+        let t = with.terms(&raised, &views);
+        assert!((t.posture - expected).abs() < 1e-9, "{a}: {t:?}");
+        assert!((posture.upper_arm_penalty(a) - expected).abs() < 1e-12);
+        raised[dof::R_SHOULDER_FLEX] = a;
+        let t = with.terms(&raised, &views);
+        assert!((t.posture - 2.0 * expected).abs() < 1e-9, "{a}: {t:?}");
+        let drop = with.log_likelihood(&down, &views, &mut Default::default())
+            - with.log_likelihood(&raised, &views, &mut Default::default());
+        let image = ImageLikelihood::new(model.clone(), vec![camera.clone()], params()).unwrap();
+        let drop_image = image.log_likelihood(&down, &views, &mut Default::default())
+            - image.log_likelihood(&raised, &views, &mut Default::default());
+        assert!((drop - drop_image - 2.0 * expected).abs() < 1e-9);
+    }
+    let bad = LikelihoodParams {
+        posture: ecpf_vision::PostureParams {
+            upper_arm_sigma_rad: -1.0,
+            ..posture
+        },
+        ..params()
+    };
+    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
+    assert!(
+        err.to_string().contains("posture.upper_arm_sigma_rad"),
+        "{err}"
+    );
+}

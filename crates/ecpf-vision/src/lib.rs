@@ -30,7 +30,7 @@ pub use exemplar::{
 };
 pub use likelihood::{
     GroundParams, ImageLikelihood, LikelihoodParams, LikelihoodScratch, LikelihoodTerms,
-    ViewObservation,
+    PostureParams, ViewObservation,
 };
 pub use points::EdgePoint;
 pub use pose::{

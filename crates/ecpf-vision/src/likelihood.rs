@@ -42,7 +42,20 @@
 //! the pelvis 2.2 cm nearer the lower ankle than the truth's 0.80 m (the standing leg's is
 //! 0.83 m). On the nine held-apart takes the term took the sum of EC-PF's mean errors from
 //! 1 496 to 1 387 mm (particle seed 0) and from 1 501 to 1 446 mm (seed 5). Neither term is an
-//! image term: each is counted once, not per camera. Points that fall outside the image read `p = 0`, so a
+//! image term: each is counted once, not per camera.
+//!
+//! # Hanging upper arms
+//!
+//! The arm is the other limb one view leaves loose in depth, and the readings raise it: on
+//! `walk` the estimates held the upper arms 34° from the vertical on average against the
+//! truth's 14°. Optionally ([`PostureParams`]), a prior on each upper arm's angle `θ` from
+//! straight down joins the weight: `posture = weight · Σ ½ (θ/σ)²`, with `σ`
+//! [`PostureParams::upper_arm_sigma_rad`] (29° by default, loose enough for the arm swing of
+//! running). It assumes a person walking, running or standing with the arms down; turn it off
+//! for footage of arms held up. On the nine held-apart takes it took the sum of mean errors
+//! from 1 425 / 1 401 / 1 401 to 1 378 / 1 390 / 1 389 mm (particle seeds 0 / 1 / 2), and walk
+//! from 205 / 208 / 193 to 186 / 184 / 185 mm; the forearms (bent 90° when running) are left
+//! free: the same prior on them too cost jog 17 mm (σ 0.5 rad) and 42 mm (0.3 rad). Points that fall outside the image read `p = 0`, so a
 //! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
 //! (as in the paper and in PARSEC's bodytrack).
 
@@ -75,6 +88,35 @@ pub struct LikelihoodParams {
     pub max_samples_per_segment: usize,
     /// The floor-contact prior (off by default, as in the paper).
     pub ground: GroundParams,
+    /// The hanging-arm prior (off by default, as in the paper).
+    pub posture: PostureParams,
+}
+
+/// The hanging-arm prior of the likelihood (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PostureParams {
+    /// Weight of the term (0 turns it off, e.g. for a subject with the arms up).
+    pub weight: Real,
+    /// Spread of each upper arm's angle from straight down, rad.
+    pub upper_arm_sigma_rad: Real,
+}
+
+impl Default for PostureParams {
+    fn default() -> Self {
+        Self {
+            weight: 0.0,
+            upper_arm_sigma_rad: 0.5,
+        }
+    }
+}
+
+impl PostureParams {
+    /// The penalty `weight · ½ (θ/σ)²` of an upper arm at `angle_rad` from straight down.
+    pub fn upper_arm_penalty(&self, angle_rad: Real) -> Real {
+        let z = angle_rad / self.upper_arm_sigma_rad;
+        self.weight * 0.5 * z * z
+    }
 }
 
 /// The floor-contact prior of the likelihood (see the module docs).
@@ -135,6 +177,7 @@ impl Default for LikelihoodParams {
             scale: 1.0,
             max_samples_per_segment: 64,
             ground: GroundParams::default(),
+            posture: PostureParams::default(),
         }
     }
 }
@@ -161,6 +204,7 @@ impl LikelihoodParams {
             ("uncovered_weight", self.uncovered_weight),
             ("scale", self.scale),
             ("ground.weight", self.ground.weight),
+            ("posture.weight", self.posture.weight),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -175,6 +219,10 @@ impl LikelihoodParams {
             ("ground.sigma_below_m", self.ground.sigma_below_m),
             ("ground.sigma_above_m", self.ground.sigma_above_m),
             ("ground.leg_sigma_m", self.ground.leg_sigma_m),
+            (
+                "posture.upper_arm_sigma_rad",
+                self.posture.upper_arm_sigma_rad,
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(VisionError::InvalidParameter {
@@ -286,6 +334,8 @@ pub struct LikelihoodTerms {
     pub ground: Real,
     /// The stance-leg penalty, weighted (0 when [`GroundParams::weight`] is 0).
     pub stance: Real,
+    /// The hanging-arm penalty, weighted (0 when [`PostureParams::weight`] is 0).
+    pub posture: Real,
 }
 
 /// The §4.3 likelihood over one or more calibrated cameras. It implements
@@ -421,6 +471,16 @@ impl ImageLikelihood {
                 .ground
                 .stance_penalty(state[dof::ROOT_Z] - lower, self.standing_leg_m);
         }
+        if self.params.posture.weight > 0.0 {
+            for arm in [Segment::LUpperArm, Segment::RUpperArm] {
+                let c = &cylinders[arm.index()];
+                let along = c.end_in_world - c.start_in_world;
+                let down = (-along.z / along.norm()).clamp(-1.0, 1.0);
+                if down.is_finite() {
+                    terms.posture += self.params.posture.upper_arm_penalty(down.acos());
+                }
+            }
+        }
         for (camera, view) in self.cameras.iter().zip(views) {
             let t = self.camera_terms(camera, &cylinders, view, scratch);
             terms.edge += t.edge;
@@ -545,6 +605,7 @@ impl ImageLikelihood {
             uncovered: 0.0,
             ground: 0.0,
             stance: 0.0,
+            posture: 0.0,
         };
         if mask.is_some() {
             // A silhouette sample is 0 or 1, so (1 − p_s)² is 1 exactly on a miss.
@@ -664,5 +725,6 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
                 + p.uncovered_weight * t.uncovered)
             - t.ground
             - t.stance
+            - t.posture
     }
 }

@@ -37,7 +37,9 @@ use image::GrayImage;
 use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
-use crate::likelihood::{GroundParams, ImageLikelihood, LikelihoodParams, ViewObservation};
+use crate::likelihood::{
+    GroundParams, ImageLikelihood, LikelihoodParams, PostureParams, ViewObservation,
+};
 use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
 
 /// Which filter runs.
@@ -160,6 +162,10 @@ impl Default for TrackerConfig {
                 ground: GroundParams {
                     weight: 1.0,
                     ..GroundParams::default()
+                },
+                posture: PostureParams {
+                    weight: 1.0,
+                    ..PostureParams::default()
                 },
                 ..LikelihoodParams::default()
             },
