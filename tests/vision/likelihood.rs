@@ -177,11 +177,9 @@ fn a_frame_without_silhouette_uses_edges_only_and_invalid_settings_are_refused()
     assert!(ImageLikelihood::new(model, vec![], LikelihoodParams::default()).is_err());
 }
 
-#[test]
-fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
-    let model = BodyModel::default();
-    // A camera above the subject, looking down at the pelvis as a room camera does.
-    let camera = Camera::look_at(
+/// A camera above the subject, looking down at the pelvis as a room camera does.
+fn room_camera() -> Camera {
+    Camera::look_at(
         "cam1",
         644,
         484,
@@ -189,7 +187,18 @@ fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
         Pt3::new(1.0, -5.5, 1.9),
         Pt3::new(0.0, 0.0, 0.9),
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The likelihood of the default body in [`room_camera`] with `params`.
+fn room_likelihood(params: LikelihoodParams) -> ImageLikelihood {
+    ImageLikelihood::new(BodyModel::default(), vec![room_camera()], params).unwrap()
+}
+
+#[test]
+fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
+    let model = BodyModel::default();
+    let camera = room_camera();
     // The test pose with its lower ankle at the standing ankle height.
     let mut truth = test_pose();
     let joints = model.forward_kinematics(&truth).joints_in_world;
@@ -202,12 +211,7 @@ fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
         weight: 1.0,
         ..Default::default()
     };
-    let with = ImageLikelihood::new(
-        model.clone(),
-        vec![camera.clone()],
-        LikelihoodParams { ground, ..params() },
-    )
-    .unwrap();
+    let with = room_likelihood(LikelihoodParams { ground, ..params() });
     let without = ImageLikelihood::new(model.clone(), vec![camera.clone()], params()).unwrap();
     // On the floor the prior costs nothing; off it, it is ½((h − h₀)/σ)² with σ by side.
     assert!(with.terms(&truth, &views).ground.abs() < 1e-12);
@@ -270,25 +274,12 @@ fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
 fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
     use ecpf_core::{Joint, dof};
     let model = BodyModel::default();
-    let camera = Camera::look_at(
-        "cam1",
-        644,
-        484,
-        *format_camera().intrinsics(),
-        Pt3::new(1.0, -5.5, 1.9),
-        Pt3::new(0.0, 0.0, 0.9),
-    )
-    .unwrap();
+    let camera = room_camera();
     let ground = ecpf_vision::GroundParams {
         weight: 2.0,
         ..Default::default()
     };
-    let with = ImageLikelihood::new(
-        model.clone(),
-        vec![camera.clone()],
-        LikelihoodParams { ground, ..params() },
-    )
-    .unwrap();
+    let with = room_likelihood(LikelihoodParams { ground, ..params() });
     let rest = model.rest_joints();
     let standing_leg = rest[Joint::Pelvis.index()].z - rest[Joint::LAnkle.index()].z;
     assert!(standing_leg > 0.7, "{standing_leg}");
@@ -322,7 +313,6 @@ fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
     one[dof::R_KNEE_FLEX] = 0.8;
     assert!(with.terms(&one, &views).stance < 1e-12);
     // Off with the rest of the floor prior.
-    let camera_copy = camera.clone();
     let without = ImageLikelihood::new(model, vec![camera], params()).unwrap();
     let mut bent = straight;
     bent[dof::L_KNEE_FLEX] = 0.5;
@@ -335,7 +325,7 @@ fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(BodyModel::default(), vec![camera_copy], bad).unwrap_err();
+    let err = ImageLikelihood::new(BodyModel::default(), vec![room_camera()], bad).unwrap_err();
     assert!(err.to_string().contains("ground.leg_sigma_m"), "{err}");
 }
 
@@ -343,29 +333,16 @@ fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
 fn the_posture_prior_lets_the_upper_arms_hang() {
     use ecpf_core::dof;
     let model = BodyModel::default();
-    let camera = Camera::look_at(
-        "cam1",
-        644,
-        484,
-        *format_camera().intrinsics(),
-        Pt3::new(1.0, -5.5, 1.9),
-        Pt3::new(0.0, 0.0, 0.9),
-    )
-    .unwrap();
+    let camera = room_camera();
     let posture = ecpf_vision::PostureParams {
         weight: 2.0,
         ..Default::default()
     };
     assert_eq!(LikelihoodParams::default().posture.weight, 0.0);
-    let with = ImageLikelihood::new(
-        model.clone(),
-        vec![camera.clone()],
-        LikelihoodParams {
-            posture,
-            ..params()
-        },
-    )
-    .unwrap();
+    let with = room_likelihood(LikelihoodParams {
+        posture,
+        ..params()
+    });
     let mut down = BodyState::zeros();
     down[dof::ROOT_Z] = 0.9;
     let views = vec![rendered_view(&model, &camera, &down)];
