@@ -461,6 +461,25 @@ impl ImageLikelihood {
         scratch: &mut LikelihoodScratch,
     ) -> LikelihoodTerms {
         let cylinders = body_cylinders(&self.model, state);
+        let mut terms = self.body_terms(state, &cylinders);
+        for (camera, view) in self.cameras.iter().zip(views) {
+            let t = self.camera_terms(camera, &cylinders, view, scratch);
+            terms.edge += t.edge;
+            terms.silhouette += t.silhouette;
+            terms.uncovered += t.uncovered;
+        }
+        terms
+    }
+
+    /// The terms about the body alone, not the images (the floor, stance and arm priors),
+    /// weighted and summed: what [`Likelihood::log_likelihood`] subtracts besides the image
+    /// terms. The tracker leaves it out when it judges whether the images still fit.
+    pub fn body_penalty(&self, state: &BodyState) -> Real {
+        let t = self.body_terms(state, &body_cylinders(&self.model, state));
+        t.ground + t.stance + t.posture
+    }
+
+    fn body_terms(&self, state: &BodyState, cylinders: &[Cylinder]) -> LikelihoodTerms {
         let mut terms = LikelihoodTerms::default();
         if self.params.ground.weight > 0.0 {
             let ankle = |s: Segment| cylinders[s.index()].end_in_world.z;
@@ -480,12 +499,6 @@ impl ImageLikelihood {
                     terms.posture += self.params.posture.upper_arm_penalty(down.acos());
                 }
             }
-        }
-        for (camera, view) in self.cameras.iter().zip(views) {
-            let t = self.camera_terms(camera, &cylinders, view, scratch);
-            terms.edge += t.edge;
-            terms.silhouette += t.silhouette;
-            terms.uncovered += t.uncovered;
         }
         terms
     }

@@ -551,8 +551,12 @@ impl Tracker {
             Some(Filter::Apf(apf)) => apf.step(&self.likelihood, &self.views[..]).step,
             None => unreachable_filter()?,
         };
+        // The track is lost when the images no longer fit: the body priors are left out (the
+        // cloud is tight, so the estimate's stand for every particle's).
         let lost_below = self.config.lost_log_likelihood * self.views.len().max(1) as Real;
-        let lost = report.degenerate || report.log_mean_likelihood < lost_below;
+        let image_log_mean =
+            report.log_mean_likelihood + self.likelihood.body_penalty(&report.estimate);
+        let lost = report.degenerate || image_log_mean < lost_below;
         let mut estimate = report.estimate;
         if let (true, Some(e)) = (lost && confidence > 0.0 && !initialized, &exemplar) {
             let state = e.state;
