@@ -361,6 +361,12 @@ fn the_posture_prior_lets_the_upper_arms_hang() {
         raised[dof::R_SHOULDER_FLEX] = a;
         let t = with.terms(&raised, &views);
         assert!((t.posture - 2.0 * expected).abs() < 1e-9, "{a}: {t:?}");
+        // What the tracker leaves out when it judges the images: the body terms alone.
+        let body = t.ground + t.stance + t.posture;
+        assert!(
+            (with.body_penalty(&raised) - body).abs() < 1e-12,
+            "{a}: {t:?}"
+        );
         let drop = with.log_likelihood(&down, &views, &mut Default::default())
             - with.log_likelihood(&raised, &views, &mut Default::default());
         let image = ImageLikelihood::new(model.clone(), vec![camera.clone()], params()).unwrap();
