@@ -30,7 +30,9 @@
 //! ([`ecpf_core::BodyShape::ankle_height_m`]) and `σ` = `sigma_below_m` under it (sinking into
 //! the floor) or `sigma_above_m` over it (the float phase of running, a step up). Seen from
 //! above, a shift along the line of sight moves the feet up or down, so the prior pins the
-//! depth that the images leave loose.
+//! depth that the images leave loose. Points that fall outside the image read `p = 0`, so a
+//! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
+//! (as in the paper and in PARSEC's bodytrack).
 //!
 //! The same prior keeps the leg on the floor nearly straight, as it is when a person stands,
 //! walks or runs: `stance = weight · ½ (max(0, e₀ − e)/σ_leg)²`, with `e` the pelvis's height
@@ -41,8 +43,8 @@
 //! than the truth shorten them vertically: on the built-in `walk` the per-frame estimates put
 //! the pelvis 2.2 cm nearer the lower ankle than the truth's 0.80 m (the standing leg's is
 //! 0.83 m). On the nine held-apart takes the term took the sum of EC-PF's mean errors from
-//! 1 496 to 1 387 mm (particle seed 0) and from 1 501 to 1 446 mm (seed 5). Neither term is an
-//! image term: each is counted once, not per camera.
+//! 1 463 / 1 488 / 1 485 mm to 1 425 / 1 401 / 1 401 mm (particle seeds 0 / 1 / 2). Neither
+//! term is an image term: each is counted once, not per camera.
 //!
 //! # Hanging upper arms
 //!
@@ -55,9 +57,8 @@
 //! for footage of arms held up. On the nine held-apart takes it took the sum of mean errors
 //! from 1 425 / 1 401 / 1 401 to 1 378 / 1 390 / 1 389 mm (particle seeds 0 / 1 / 2), and walk
 //! from 205 / 208 / 193 to 186 / 184 / 185 mm; the forearms (bent 90° when running) are left
-//! free: the same prior on them too cost jog 17 mm (σ 0.5 rad) and 42 mm (0.3 rad). Points that fall outside the image read `p = 0`, so a
-//! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
-//! (as in the paper and in PARSEC's bodytrack).
+//! free: the same prior on them too cost jog 17 mm (σ 0.5 rad) and 42 mm (0.3 rad). Like the
+//! floor prior it is counted once, not per camera.
 
 use ecpf_core::{
     BodyModel, BodyState, Camera, Joint, Likelihood, Pt2, Pt3, Real, Segment, Vec3, dof,
@@ -338,6 +339,13 @@ pub struct LikelihoodTerms {
     pub posture: Real,
 }
 
+impl LikelihoodTerms {
+    /// The body terms (floor, stance, arms) summed, already weighted.
+    fn body_sum(&self) -> Real {
+        self.ground + self.stance + self.posture
+    }
+}
+
 /// The §4.3 likelihood over one or more calibrated cameras. It implements
 /// [`ecpf_core::Likelihood`] with the observation `[ViewObservation]`, one per camera in the
 /// same order.
@@ -475,8 +483,8 @@ impl ImageLikelihood {
     /// weighted and summed: what [`Likelihood::log_likelihood`] subtracts besides the image
     /// terms. The tracker leaves it out when it judges whether the images still fit.
     pub fn body_penalty(&self, state: &BodyState) -> Real {
-        let t = self.body_terms(state, &body_cylinders(&self.model, state));
-        t.ground + t.stance + t.posture
+        self.body_terms(state, &body_cylinders(&self.model, state))
+            .body_sum()
     }
 
     fn body_terms(&self, state: &BodyState, cylinders: &[Cylinder]) -> LikelihoodTerms {
@@ -736,8 +744,6 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
             * (p.edge_weight * t.edge
                 + p.silhouette_weight * t.silhouette
                 + p.uncovered_weight * t.uncovered)
-            - t.ground
-            - t.stance
-            - t.posture
+            - t.body_sum()
     }
 }
