@@ -387,3 +387,66 @@ fn the_posture_prior_lets_the_upper_arms_hang() {
         "{err}"
     );
 }
+
+#[test]
+fn the_heading_prior_turns_the_body_to_face_its_travel() {
+    use ecpf_core::{Vec2, dof, facing_on_ground};
+    let model = BodyModel::default();
+    let camera = room_camera();
+    let heading = ecpf_vision::HeadingParams {
+        weight: 2.0,
+        ..Default::default()
+    };
+    assert_eq!(LikelihoodParams::default().heading.weight, 0.0);
+    let mut with = room_likelihood(LikelihoodParams {
+        heading,
+        ..params()
+    });
+    let mut state = BodyState::zeros();
+    state[dof::ROOT_Z] = 0.9;
+    let views = vec![rendered_view(&model, &camera, &state)];
+    // No travel, no term, whichever way the body faces.
+    let mut turned = state;
+    turned[dof::ROOT_YAW] = 2.0;
+    assert_eq!(with.travel_on_ground(), None);
+    assert_eq!(with.terms(&turned, &views).heading, 0.0);
+    // Travel the way the body faces (any length): no penalty; turned by a, 2 (1 − cos a)/σ².
+    with.set_travel_on_ground(Some(facing_on_ground(&state) * 3.0));
+    let travel = with.travel_on_ground().unwrap();
+    assert!((travel.norm() - 1.0).abs() < 1e-12);
+    assert!(with.terms(&state, &views).heading.abs() < 1e-12);
+    let mut last = 0.0;
+    for a in [0.1, 0.5, 1.5, 3.0] {
+        let mut turned = state;
+        turned[dof::ROOT_YAW] = a;
+        turned[dof::ROOT_X] += 0.3;
+        let t = with.terms(&turned, &views);
+        let expected = 2.0 * (1.0 - a.cos()) / (heading.sigma_rad * heading.sigma_rad);
+        assert!((t.heading - expected).abs() < 1e-9, "{a}: {t:?}");
+        assert!((heading.penalty(facing_on_ground(&turned), travel) - expected).abs() < 1e-9);
+        assert!(t.heading > last, "{a}: the penalty grows with the angle");
+        last = t.heading;
+        let body = t.ground + t.stance + t.posture + t.heading;
+        assert!((with.body_penalty(&turned) - body).abs() < 1e-12);
+    }
+    // A small angle costs about weight · ½ (a/σ)², the Gaussian of σ.
+    let mut small = state;
+    small[dof::ROOT_YAW] = -0.05;
+    let gaussian = 2.0 * 0.5 * (0.05 / heading.sigma_rad).powi(2);
+    assert!((with.terms(&small, &views).heading - gaussian).abs() < 1e-3 * gaussian);
+    // A direction that is no direction clears the travel.
+    for none in [Some(Vec2::zeros()), Some(Vec2::new(Real::NAN, 1.0)), None] {
+        with.set_travel_on_ground(none);
+        assert_eq!(with.travel_on_ground(), None, "{none:?}");
+        assert_eq!(with.terms(&turned, &views).heading, 0.0);
+    }
+    let bad = LikelihoodParams {
+        heading: ecpf_vision::HeadingParams {
+            sigma_rad: 0.0,
+            ..heading
+        },
+        ..params()
+    };
+    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
+    assert!(err.to_string().contains("heading.sigma_rad"), "{err}");
+}

@@ -59,6 +59,25 @@
 //! from 205 / 208 / 193 to 186 / 184 / 185 mm; the forearms (bent 90° when running) are left
 //! free: the same prior on them too cost jog 17 mm (σ 0.5 rad) and 42 mm (0.3 rad). Like the
 //! floor prior it is counted once, not per camera.
+//!
+//! # Facing the travel
+//!
+//! The third loose part of one view is the body's heading: on `walk` 149 of 480 estimates
+//! faced more than 30° away from the truth, and those frames carried most of the error (mean
+//! 260 mm against 158 mm for the frames within 15°). A person who walks or runs faces the way
+//! they go, and the direction of travel on the floor is what one view measures well: the
+//! pelvis moves across the image precisely, and tens of centimetres of travel outweigh its
+//! depth noise. So, optionally ([`HeadingParams`]), the tracker tells the likelihood the
+//! direction the pelvis has been travelling ([`ImageLikelihood::set_travel_on_ground`]; see
+//! [`crate::TravelConfig`]) and a von Mises prior on the facing
+//! ([`ecpf_core::facing_on_ground`]) joins the weight: `heading = weight · (1 − cos Δ)/σ²`,
+//! about `weight · ½ (Δ/σ)²` for a small angle `Δ` between the facing and the travel, with
+//! `σ` [`HeadingParams::sigma_rad`] (17° by default, the pelvis's own swing in a stride plus
+//! the travel's noise). Without travel (standing, the first steps, a lost track) the term is
+//! 0. It assumes a subject who does not walk sideways or backwards: turn `travel` off in the
+//! tracker's settings for one who does. On the nine held-apart takes it took the sum of
+//! EC-PF's mean errors from 1 385 / 1 393 to 1 325 / 1 342 mm (particle seeds 0 / 1); σ
+//! 0.2 rad gave 1 323, 0.5 rad 1 380. Counted once, not per camera.
 
 use ecpf_core::{
     BodyModel, BodyState, Camera, Joint, Likelihood, Pt2, Pt3, Real, Segment, Vec3, dof,
@@ -91,6 +110,36 @@ pub struct LikelihoodParams {
     pub ground: GroundParams,
     /// The hanging-arm prior (off by default, as in the paper).
     pub posture: PostureParams,
+    /// The prior that the body faces its travel (off by default, as in the paper).
+    pub heading: HeadingParams,
+}
+
+/// The facing-the-travel prior of the likelihood (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HeadingParams {
+    /// Weight of the term (0 turns it off).
+    pub weight: Real,
+    /// Spread of the facing about the direction of travel, rad.
+    pub sigma_rad: Real,
+}
+
+impl Default for HeadingParams {
+    fn default() -> Self {
+        Self {
+            weight: 0.0,
+            sigma_rad: 0.3,
+        }
+    }
+}
+
+impl HeadingParams {
+    /// The penalty `weight · (1 − cos Δ)/σ²` of a body facing `facing` (a unit vector on the
+    /// floor) while travelling along `travel` (a unit vector, `cos Δ` their dot product).
+    pub fn penalty(&self, facing: ecpf_core::Vec2, travel: ecpf_core::Vec2) -> Real {
+        let cos = facing.dot(&travel).clamp(-1.0, 1.0);
+        self.weight * (1.0 - cos) / (self.sigma_rad * self.sigma_rad)
+    }
 }
 
 /// The hanging-arm prior of the likelihood (see the module docs).
@@ -179,6 +228,7 @@ impl Default for LikelihoodParams {
             max_samples_per_segment: 64,
             ground: GroundParams::default(),
             posture: PostureParams::default(),
+            heading: HeadingParams::default(),
         }
     }
 }
@@ -206,6 +256,7 @@ impl LikelihoodParams {
             ("scale", self.scale),
             ("ground.weight", self.ground.weight),
             ("posture.weight", self.posture.weight),
+            ("heading.weight", self.heading.weight),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -224,12 +275,13 @@ impl LikelihoodParams {
                 "posture.upper_arm_sigma_rad",
                 self.posture.upper_arm_sigma_rad,
             ),
+            ("heading.sigma_rad", self.heading.sigma_rad),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(VisionError::InvalidParameter {
                     name,
                     value: v.to_string(),
-                    expected: "a finite spread > 0 m",
+                    expected: "a finite spread > 0 (m or rad)",
                 });
             }
         }
@@ -337,12 +389,15 @@ pub struct LikelihoodTerms {
     pub stance: Real,
     /// The hanging-arm penalty, weighted (0 when [`PostureParams::weight`] is 0).
     pub posture: Real,
+    /// The facing-the-travel penalty, weighted (0 when [`HeadingParams::weight`] is 0 or no
+    /// travel is set).
+    pub heading: Real,
 }
 
 impl LikelihoodTerms {
-    /// The body terms (floor, stance, arms) summed, already weighted.
+    /// The body terms (floor, stance, arms, heading) summed, already weighted.
     fn body_sum(&self) -> Real {
-        self.ground + self.stance + self.posture
+        self.ground + self.stance + self.posture + self.heading
     }
 }
 
@@ -358,6 +413,8 @@ pub struct ImageLikelihood {
     standing_ankle_m: Real,
     /// The pelvis's height above the ankles in the rest pose, m (the stance term's `e₀`).
     standing_leg_m: Real,
+    /// The unit direction of the body's travel on the floor this frame (the heading prior's).
+    travel_on_ground: Option<ecpf_core::Vec2>,
 }
 
 /// A projected cylinder in one camera, for the uncovered-foreground test: a 2D capsule, px.
@@ -437,6 +494,7 @@ impl ImageLikelihood {
             model,
             cameras,
             params,
+            travel_on_ground: None,
         })
     }
 
@@ -453,6 +511,21 @@ impl ImageLikelihood {
     /// The body model.
     pub fn model(&self) -> &BodyModel {
         &self.model
+    }
+
+    /// Sets the direction the body has been travelling on the floor (world x, y), which the
+    /// heading prior compares the facing with, for the frames to come; `None` (the default)
+    /// leaves the prior out. A direction that is not a finite, non-zero vector counts as
+    /// `None`; any other is normalised.
+    pub fn set_travel_on_ground(&mut self, travel: Option<ecpf_core::Vec2>) {
+        self.travel_on_ground = travel
+            .filter(|t| t.iter().all(|v| v.is_finite()))
+            .and_then(|t| t.try_normalize(1e-9));
+    }
+
+    /// The direction of travel set by [`ImageLikelihood::set_travel_on_ground`].
+    pub fn travel_on_ground(&self) -> Option<ecpf_core::Vec2> {
+        self.travel_on_ground
     }
 
     /// The three terms for `state` on `views` (one per camera; extra views are ignored,
@@ -479,7 +552,7 @@ impl ImageLikelihood {
         terms
     }
 
-    /// The terms about the body alone, not the images (the floor, stance and arm priors),
+    /// The terms about the body alone, not the images (the floor, stance, arm and heading priors),
     /// weighted and summed: what [`Likelihood::log_likelihood`] subtracts besides the image
     /// terms. The tracker leaves it out when it judges whether the images still fit.
     pub fn body_penalty(&self, state: &BodyState) -> Real {
@@ -497,6 +570,12 @@ impl ImageLikelihood {
                 .params
                 .ground
                 .stance_penalty(state[dof::ROOT_Z] - lower, self.standing_leg_m);
+        }
+        if let (true, Some(travel)) = (self.params.heading.weight > 0.0, self.travel_on_ground) {
+            terms.heading = self
+                .params
+                .heading
+                .penalty(ecpf_core::facing_on_ground(state), travel);
         }
         if self.params.posture.weight > 0.0 {
             for arm in [Segment::LUpperArm, Segment::RUpperArm] {
@@ -622,11 +701,7 @@ impl ImageLikelihood {
             } else {
                 1.0
             },
-            silhouette: 0.0,
-            uncovered: 0.0,
-            ground: 0.0,
-            stance: 0.0,
-            posture: 0.0,
+            ..LikelihoodTerms::default()
         };
         if mask.is_some() {
             // A silhouette sample is 0 or 1, so (1 − p_s)² is 1 exactly on a miss.

@@ -38,7 +38,7 @@ use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
 use crate::likelihood::{
-    GroundParams, ImageLikelihood, LikelihoodParams, PostureParams, ViewObservation,
+    GroundParams, HeadingParams, ImageLikelihood, LikelihoodParams, PostureParams, ViewObservation,
 };
 use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
 
@@ -105,12 +105,14 @@ pub struct TrackerConfig {
     /// through the pelvis that EC-PF applies (the move across it, the joint angles and the root
     /// rotation follow the exemplar fully, scaled by the confidence).
     pub translation_trust: Real,
-    /// The direction of travel that EC-PF's estimator uses to tell front from back.
+    /// The direction of travel that EC-PF's estimator uses to tell front from back and the
+    /// likelihood's heading prior compares the facing with.
     pub travel: TravelConfig,
 }
 
 /// How the tracker measures the direction the body travels on the floor, for the estimator's
-/// choice between a match and its mirror ([`crate::PosePrior::travel_on_ground`]): from the
+/// choice between a match and its mirror ([`crate::PosePrior::travel_on_ground`]) and for the
+/// likelihood's heading prior ([`crate::HeadingParams`]): from the
 /// last estimate's pelvis back to the newest earlier estimate at least `distance_m` away on
 /// the floor, looking back at most `max_steps` frames. Measured in distance rather than time,
 /// it reads the same at any frame rate and through dropped frames; noise in the estimates
@@ -118,7 +120,8 @@ pub struct TrackerConfig {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TravelConfig {
-    /// Whether the travel is used (off for subjects that walk backwards).
+    /// Whether the travel is used (off for subjects that walk backwards or sideways; this turns
+    /// the heading prior off too).
     pub enabled: bool,
     /// Travel on the floor needed to tell a direction, m.
     pub distance_m: Real,
@@ -166,6 +169,10 @@ impl Default for TrackerConfig {
                 posture: PostureParams {
                     weight: 1.0,
                     ..PostureParams::default()
+                },
+                heading: HeadingParams {
+                    weight: 1.0,
+                    ..HeadingParams::default()
                 },
                 ..LikelihoodParams::default()
             },
@@ -423,11 +430,13 @@ impl Tracker {
     /// Tracks one frame.
     pub fn step(&mut self, views: &[ViewInput<'_>]) -> Result<FrameResult> {
         self.frames += 1;
+        let travel_on_ground = self.travel_on_ground();
+        self.likelihood.set_travel_on_ground(travel_on_ground);
         let cameras = self.likelihood.cameras();
         let camera0 = &cameras[0];
-        let prior = self.filter.is_some().then(|| PosePrior {
+        let prior = self.filter.is_some().then_some(PosePrior {
             state: self.previous,
-            travel_on_ground: self.travel_on_ground(),
+            travel_on_ground,
         });
         let previous = self.previous;
         let camera0_center = camera0.center_in_world();
