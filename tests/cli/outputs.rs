@@ -285,6 +285,16 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "translation_trust",
         ),
         (
+            "joints.toml",
+            "[tracker]\njoint_trust = -0.5\n",
+            "joint_trust",
+        ),
+        (
+            "heading.toml",
+            "[tracker.likelihood.heading]\nsigma_rad = 0.0\n",
+            "heading.sigma_rad",
+        ),
+        (
             "travel.toml",
             "[tracker.travel]\ndistance_m = 0.0\n",
             "travel.distance_m",

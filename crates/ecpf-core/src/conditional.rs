@@ -20,6 +20,15 @@
 //!   the classic PF's when there is none.
 //!
 //! At `c = 1` this is the paper's filter; at `c = 0` it is exactly the classic PF's proposal.
+//!
+//! # Following the exemplar part of the way
+//!
+//! The exemplar pose of each frame is read afresh, so its errors do not carry from frame to
+//! frame: moving the cloud all the way to it passes its frame-to-frame jitter straight to the
+//! estimate. Optionally ([`ConditionalTransition::with_exemplar_gain`]) each DOF takes only a
+//! share `g ∈ [0, 1]` of the exemplar's move, `Δ = c · g ⊙ (x̂_matched ⊖ x̂_{t−1}) + (1 − c) ·
+//! Δ_smooth`: the cloud then trails the matches by about `(1 − g)/g` frames while the likelihood
+//! weights pull it to the images, so the jitter averages out. `g = 1` is the paper's `f`.
 
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -100,6 +109,8 @@ pub struct ConditionalTransition<const D: usize> {
     pub sigma: StateVector<D>,
     /// The confidence used for the blend.
     pub confidence: Real,
+    /// The exemplar's part of `drift`, `c · (x̂_matched ⊖ x̂_{t−1})`.
+    exemplar_part: StateVector<D>,
 }
 
 impl<const D: usize> ConditionalTransition<D> {
@@ -132,7 +143,25 @@ impl<const D: usize> ConditionalTransition<D> {
             drift: exemplar * c + smooth * (1.0 - c),
             sigma: sigma_exemplar * c + sigma_smooth * (1.0 - c),
             confidence: c,
+            exemplar_part: exemplar * c,
         }
+    }
+
+    /// The same transition with only the share `gain[i]` of the exemplar's move in each DOF
+    /// `i` (see the module docs; clamped to `[0, 1]`, NaN counts as 1): the smooth model's part
+    /// of the drift and the noise are kept.
+    pub fn with_exemplar_gain(mut self, gain: &StateVector<D>) -> Self {
+        for i in 0..D {
+            let g = if gain[i].is_nan() {
+                1.0
+            } else {
+                gain[i].clamp(0.0, 1.0)
+            };
+            let kept = self.exemplar_part[i] * g;
+            self.drift[i] += kept - self.exemplar_part[i];
+            self.exemplar_part[i] = kept;
+        }
+        self
     }
 }
 
@@ -203,5 +232,46 @@ mod tests {
         let t =
             ConditionalTransition::new(&space, &prev, &before, Some(&matched), 0.5, &se, &ss, &cfg);
         assert!((t.drift - StateVector::<2>::new(1.25, 0.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_gain_takes_a_share_of_the_exemplar_move_only() {
+        let space = StateSpace::<2>::euclidean();
+        let prev = StateVector::<2>::new(1.0, 0.0);
+        let before = StateVector::<2>::new(0.5, 0.0);
+        let matched = StateVector::<2>::new(3.0, 1.0);
+        let se = StateVector::<2>::repeat(0.01);
+        let ss = StateVector::<2>::repeat(0.2);
+        let cfg = BlendConfig {
+            damping: 1.0,
+            ..BlendConfig::default()
+        };
+        let gain = StateVector::<2>::new(0.25, 1.0);
+        // Trusted: a quarter of the first DOF's move (2.0), all of the second's (1.0).
+        let t =
+            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 1.0, &se, &ss, &cfg)
+                .with_exemplar_gain(&gain);
+        assert!((t.drift - StateVector::<2>::new(0.5, 1.0)).norm() < 1e-12);
+        assert_eq!(t.sigma, se);
+        // Half trusted: the smooth half (velocity 0.5, 0) is kept whole.
+        let t =
+            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 0.5, &se, &ss, &cfg)
+                .with_exemplar_gain(&gain);
+        assert!((t.drift - StateVector::<2>::new(0.25 * 1.0 + 0.25, 0.5)).norm() < 1e-12);
+        // No match: the gain changes nothing; a gain of 1 (or NaN) is the paper's transition.
+        let none = ConditionalTransition::new(&space, &prev, &before, None, 1.0, &se, &ss, &cfg);
+        assert_eq!(none.clone().with_exemplar_gain(&gain), none);
+        let full =
+            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 1.0, &se, &ss, &cfg);
+        assert_eq!(
+            full.clone()
+                .with_exemplar_gain(&StateVector::<2>::new(1.0, Real::NAN)),
+            full
+        );
+        // Out of range clamps: 0 keeps none of the move, 2 all of it.
+        let t = full
+            .clone()
+            .with_exemplar_gain(&StateVector::<2>::new(-1.0, 2.0));
+        assert!((t.drift - StateVector::<2>::new(0.0, 1.0)).norm() < 1e-12);
     }
 }

@@ -105,6 +105,12 @@ pub struct TrackerConfig {
     /// through the pelvis that EC-PF applies (the move across it, the joint angles and the root
     /// rotation follow the exemplar fully, scaled by the confidence).
     pub translation_trust: Real,
+    /// Share in `[0, 1]` of the exemplar's move of the joint angles (every DOF but the root's
+    /// six) that EC-PF applies per frame, scaled by the confidence
+    /// ([`ConditionalTransition::with_exemplar_gain`]); 1 is the paper's `f`. Below 1 the cloud
+    /// trails the matches and the likelihood pulls it to the images, which averages out the
+    /// matches' frame-to-frame jitter.
+    pub joint_trust: Real,
     /// The direction of travel that EC-PF's estimator uses to tell front from back and the
     /// likelihood's heading prior compares the facing with.
     pub travel: TravelConfig,
@@ -184,6 +190,7 @@ impl Default for TrackerConfig {
             features: FeatureParams::default(),
             lost_log_likelihood: -40.0,
             translation_trust: 0.3,
+            joint_trust: 0.3,
             travel: TravelConfig::default(),
         }
     }
@@ -252,12 +259,13 @@ impl TrackerConfig {
                 "a distance > 0 m",
             );
         }
-        if !(0.0..=1.0).contains(&self.translation_trust) {
-            return invalid(
-                "translation_trust",
-                self.translation_trust.to_string(),
-                "a share in [0, 1]",
-            );
+        for (name, share) in [
+            ("translation_trust", self.translation_trust),
+            ("joint_trust", self.joint_trust),
+        ] {
+            if !(0.0..=1.0).contains(&share) {
+                return invalid(name, share.to_string(), "a share in [0, 1]");
+            }
         }
         Ok(())
     }
@@ -527,7 +535,14 @@ impl Tracker {
                         &self.config.sigma_exemplar,
                         &self.config.sigma_smooth,
                         &self.config.blend,
-                    );
+                    )
+                    .with_exemplar_gain(&StateVector::from_fn(|i, _| {
+                        if i < dof::NECK_FLEX {
+                            1.0
+                        } else {
+                            self.config.joint_trust
+                        }
+                    }));
                     let mut transition = transition;
                     // The exemplar's absolute depth is its least reliable part (a few percent
                     // of scale error is tens of centimetres along the line of sight), while
