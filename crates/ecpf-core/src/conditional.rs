@@ -207,71 +207,62 @@ mod tests {
         );
     }
 
-    #[test]
-    fn both_ends_of_the_blend() {
-        let space = StateSpace::<2>::euclidean();
-        let prev = StateVector::<2>::new(1.0, 0.0);
-        let before = StateVector::<2>::new(0.5, 0.0);
-        let matched = StateVector::<2>::new(3.0, 1.0);
-        let se = StateVector::<2>::repeat(0.01);
-        let ss = StateVector::<2>::repeat(0.2);
+    /// The 2-DOF case of the tests: last estimate (1, 0), the one before (0.5, 0), the match
+    /// (3, 1) when there is one, noise 0.01 (exemplar) and 0.2 (smooth), full velocity damping.
+    fn two_dof(matched: bool, confidence: Real) -> ConditionalTransition<2> {
+        let m = StateVector::<2>::new(3.0, 1.0);
         let cfg = BlendConfig {
             damping: 1.0,
             ..BlendConfig::default()
         };
+        ConditionalTransition::new(
+            &StateSpace::<2>::euclidean(),
+            &StateVector::<2>::new(1.0, 0.0),
+            &StateVector::<2>::new(0.5, 0.0),
+            matched.then_some(&m),
+            confidence,
+            &StateVector::<2>::repeat(0.01),
+            &StateVector::<2>::repeat(0.2),
+            &cfg,
+        )
+    }
+
+    #[test]
+    fn both_ends_of_the_blend() {
         // Fully trusted: the drift is the exemplar's move, the noise the exemplar's.
-        let t =
-            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 1.0, &se, &ss, &cfg);
+        let t = two_dof(true, 1.0);
         assert_eq!(t.drift, StateVector::<2>::new(2.0, 1.0));
-        assert_eq!(t.sigma, se);
+        assert_eq!(t.sigma, StateVector::<2>::repeat(0.01));
         // No match: exactly the smooth (constant-velocity) model.
-        let t = ConditionalTransition::new(&space, &prev, &before, None, 1.0, &se, &ss, &cfg);
+        let t = two_dof(false, 1.0);
         assert_eq!(t.drift, StateVector::<2>::new(0.5, 0.0));
-        assert_eq!(t.sigma, ss);
+        assert_eq!(t.sigma, StateVector::<2>::repeat(0.2));
         // Half way.
-        let t =
-            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 0.5, &se, &ss, &cfg);
+        let t = two_dof(true, 0.5);
         assert!((t.drift - StateVector::<2>::new(1.25, 0.5)).norm() < 1e-12);
     }
 
     #[test]
     fn a_gain_takes_a_share_of_the_exemplar_move_only() {
-        let space = StateSpace::<2>::euclidean();
-        let prev = StateVector::<2>::new(1.0, 0.0);
-        let before = StateVector::<2>::new(0.5, 0.0);
-        let matched = StateVector::<2>::new(3.0, 1.0);
-        let se = StateVector::<2>::repeat(0.01);
-        let ss = StateVector::<2>::repeat(0.2);
-        let cfg = BlendConfig {
-            damping: 1.0,
-            ..BlendConfig::default()
-        };
         let gain = StateVector::<2>::new(0.25, 1.0);
         // Trusted: a quarter of the first DOF's move (2.0), all of the second's (1.0).
-        let t =
-            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 1.0, &se, &ss, &cfg)
-                .with_exemplar_gain(&gain);
+        let t = two_dof(true, 1.0).with_exemplar_gain(&gain);
         assert!((t.drift - StateVector::<2>::new(0.5, 1.0)).norm() < 1e-12);
-        assert_eq!(t.sigma, se);
+        assert_eq!(t.sigma, StateVector::<2>::repeat(0.01));
         // Half trusted: the smooth half (velocity 0.5, 0) is kept whole.
-        let t =
-            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 0.5, &se, &ss, &cfg)
-                .with_exemplar_gain(&gain);
+        let t = two_dof(true, 0.5).with_exemplar_gain(&gain);
         assert!((t.drift - StateVector::<2>::new(0.25 * 1.0 + 0.25, 0.5)).norm() < 1e-12);
         // No match: the gain changes nothing; a gain of 1 (or NaN) is the paper's transition.
-        let none = ConditionalTransition::new(&space, &prev, &before, None, 1.0, &se, &ss, &cfg);
+        let none = two_dof(false, 1.0);
         assert_eq!(none.clone().with_exemplar_gain(&gain), none);
-        let full =
-            ConditionalTransition::new(&space, &prev, &before, Some(&matched), 1.0, &se, &ss, &cfg);
+        let full = two_dof(true, 1.0);
         assert_eq!(
             full.clone()
                 .with_exemplar_gain(&StateVector::<2>::new(1.0, Real::NAN)),
             full
         );
         // Out of range clamps: 0 keeps none of the move, 2 all of it.
-        let t = full
-            .clone()
-            .with_exemplar_gain(&StateVector::<2>::new(-1.0, 2.0));
+        let t = full.with_exemplar_gain(&StateVector::<2>::new(-1.0, 2.0));
         assert!((t.drift - StateVector::<2>::new(0.0, 1.0)).norm() < 1e-12);
     }
 }
