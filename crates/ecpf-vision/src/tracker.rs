@@ -15,7 +15,10 @@
 //! 2. Its confidence from the matching cost ([`match_confidence`]); 0 when the frame has no
 //!    silhouette or no match.
 //! 3. Every particle moves by the [`ConditionalTransition`] built from `x̂_matched,t` and the
-//!    last estimates, and is weighted by the §4.3 [`ImageLikelihood`] over the cameras used.
+//!    last estimates, with the share [`TrackerConfig::joint_trust`] of the exemplar's move of
+//!    the joint angles and [`TrackerConfig::translation_trust`] of its root move along camera
+//!    0's line of sight, and is weighted by the §4.3 [`ImageLikelihood`] over the cameras used,
+//!    whose heading prior is given the direction of travel of the last estimates.
 //! 4. The weighted mean is the estimate; resampling when `N_eff < N_T`.
 //!
 //! # Losing and finding the track
