@@ -195,6 +195,15 @@ fn room_likelihood(params: LikelihoodParams) -> ImageLikelihood {
     ImageLikelihood::new(BodyModel::default(), vec![room_camera()], params).unwrap()
 }
 
+/// The default body standing upright with the pelvis 0.9 m above the floor, and its view in
+/// [`room_camera`].
+fn standing_in_room() -> (BodyState, Vec<ViewObservation>) {
+    let mut state = BodyState::zeros();
+    state[ecpf_core::dof::ROOT_Z] = 0.9;
+    let views = vec![rendered_view(&BodyModel::default(), &room_camera(), &state)];
+    (state, views)
+}
+
 #[test]
 fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
     let model = BodyModel::default();
@@ -285,9 +294,7 @@ fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
     assert!(standing_leg > 0.7, "{standing_leg}");
     // Straight legs cost nothing; bending both knees by the same angle lowers the pelvis
     // towards the ankles and costs weight · ½ (shortfall / σ)².
-    let mut straight = BodyState::zeros();
-    straight[dof::ROOT_Z] = 0.9;
-    let views = vec![rendered_view(&model, &camera, &straight)];
+    let (straight, views) = standing_in_room();
     assert!(with.terms(&straight, &views).stance < 1e-12);
     let mut previous = 0.0;
     for knee in [0.2, 0.4, 0.8] {
@@ -343,9 +350,7 @@ fn the_posture_prior_lets_the_upper_arms_hang() {
         posture,
         ..params()
     });
-    let mut down = BodyState::zeros();
-    down[dof::ROOT_Z] = 0.9;
-    let views = vec![rendered_view(&model, &camera, &down)];
+    let (down, views) = standing_in_room();
     assert!(with.terms(&down, &views).posture < 1e-12);
     // Raising one upper arm by a (flexion of an upright body) costs weight · ½ (a/σ)², both
     // arms twice that; the elbow and the body's place do not count.
@@ -402,9 +407,7 @@ fn the_heading_prior_turns_the_body_to_face_its_travel() {
         heading,
         ..params()
     });
-    let mut state = BodyState::zeros();
-    state[dof::ROOT_Z] = 0.9;
-    let views = vec![rendered_view(&model, &camera, &state)];
+    let (state, views) = standing_in_room();
     // No travel, no term, whichever way the body faces.
     let mut turned = state;
     turned[dof::ROOT_YAW] = 2.0;

@@ -105,8 +105,9 @@ pub struct TrackerConfig {
     /// sums its terms over the cameras, so the threshold is this times the camera count).
     pub lost_log_likelihood: Real,
     /// Share in `[0, 1]` of the exemplar's root-translation move along camera 0's line of sight
-    /// through the pelvis that EC-PF applies (the move across it, the joint angles and the root
-    /// rotation follow the exemplar fully, scaled by the confidence).
+    /// through the pelvis that EC-PF applies (the move across it and the root rotation follow
+    /// the exemplar fully, the joint angles by [`TrackerConfig::joint_trust`], all scaled by
+    /// the confidence).
     pub translation_trust: Real,
     /// Share in `[0, 1]` of the exemplar's move of the joint angles (every DOF but the root's
     /// six) that EC-PF applies per frame, scaled by the confidence
@@ -529,7 +530,7 @@ impl Tracker {
         let report = match self.filter.as_mut() {
             Some(Filter::Pf(pf)) => match self.config.filter {
                 FilterKind::Ecpf => {
-                    let transition = ConditionalTransition::new(
+                    let mut transition = ConditionalTransition::new(
                         &space,
                         &self.previous,
                         &self.before_previous,
@@ -546,7 +547,6 @@ impl Tracker {
                             self.config.joint_trust
                         }
                     }));
-                    let mut transition = transition;
                     // The exemplar's absolute depth is its least reliable part (a few percent
                     // of scale error is tens of centimetres along the line of sight), while
                     // its place across the line of sight is as good as the matched joints: the
