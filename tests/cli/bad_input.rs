@@ -1108,6 +1108,16 @@ fn bad_command_lines() {
         args_case("particles-zero", &["--particles 0"], &["--particles", "0"]),
         args_case("layers-zero", &["--layers 0"], &["--layers", "0"]),
         args_case(
+            "smooth-negative",
+            &["--smooth -0.1", "seconds"],
+            &["--smooth", "-0.1"],
+        ),
+        args_case(
+            "smooth-nan",
+            &["--smooth NaN", "seconds"],
+            &["--smooth", "NaN"],
+        ),
+        args_case(
             "cameras-9",
             &["--cameras", "camera 9", "4"],
             &["--cameras", "9"],

@@ -5,7 +5,7 @@
 use std::ops::RangeInclusive;
 
 use ecpf_cli::frames::FrameSelection;
-use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, RunSummary, run_tracker};
+use ecpf_cli::run::{FrameRecord, FrameSink, RunOptions, RunSummary, run_tracker};
 use ecpf_cli::synth;
 use ecpf_cli::{Frame, FrameSource, Joints, SequenceInfo};
 use ecpf_core::BodyModel;
@@ -153,9 +153,8 @@ fn run(fault: Option<Fault>, filter: FilterKind, config: TrackerConfig) -> (RunS
         &frames,
         &[0],
         &mut tracker,
-        InitMode::Auto,
         &mut sink,
-        None,
+        &RunOptions::default(),
     )
     .unwrap();
     (summary, sink)

@@ -218,6 +218,55 @@ fn run_writes_every_output_and_they_read_back() {
 }
 
 #[test]
+fn smoothing_writes_its_own_folder_and_leaves_the_filter_as_it_is() {
+    let scratch = crate::Scratch::new("smooth");
+    let out = scratch.path().join("results");
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let mut args: Vec<&str> = SHORT_RUN.to_vec();
+        args.extend(extra);
+        args.push("--json");
+        serde_json::from_slice(&run_ok(&args).stdout).unwrap()
+    };
+    let plain = json(&[]);
+    assert!(plain.get("smoothed").is_none(), "{plain}");
+    let smoothed = json(&["--smooth", "0.05", "--out", out.to_str().unwrap()]);
+    // The filter's own figures do not change.
+    assert_eq!(smoothed["mean_error_mm"], plain["mean_error_mm"]);
+    assert_eq!(smoothed["smoothed"]["sigma_s"], 0.05);
+    let mean = smoothed["smoothed"]["mean_error_mm"].as_f64().unwrap();
+    assert!(mean > 0.0 && mean < 300.0, "smoothed mean {mean} mm");
+
+    let dir = out.join("smoothed");
+    let (header, rows) = csv_rows(&dir.join("pose.csv"));
+    assert_eq!(&header[2..], &ecpf_core::DOF_NAMES);
+    assert_eq!(rows.len(), 12);
+    // Smoothing moved the states (the filter's pose.csv is beside it, unsmoothed).
+    let (_, raw_rows) = csv_rows(&out.join("pose.csv"));
+    assert_ne!(rows, raw_rows);
+    assert_eq!(csv_rows(&dir.join("joints.csv")).1.len(), 12 * 15);
+    let (header, rows) = csv_rows(&dir.join("errors.csv"));
+    assert_eq!(header[2], "error_mm");
+    let errors: Vec<f64> = rows.iter().map(|r| r[2].parse().unwrap()).collect();
+    let mean_csv = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(
+        (mean_csv - mean).abs() < 1e-6 * mean,
+        "{mean_csv} against {mean}"
+    );
+    assert_eq!(
+        Bvh::load(&dir.join("motion.bvh")).unwrap().frame_count(),
+        12
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["smoothed"], smoothed["smoothed"]);
+
+    // σ = 0 is the identity; `--smooth` alone takes the documented default.
+    let zero = json(&["--smooth", "0"]);
+    assert_eq!(zero["smoothed"]["mean_error_mm"], plain["mean_error_mm"]);
+    assert_eq!(json(&["--smooth"])["smoothed"]["sigma_s"], 0.1);
+}
+
+#[test]
 fn outputs_are_never_overwritten_without_force() {
     let scratch = crate::Scratch::new("force");
     let dir = scratch.path().to_path_buf();

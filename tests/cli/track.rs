@@ -3,7 +3,7 @@
 use ecpf_cli::frames::FrameSelection;
 use ecpf_cli::gait::{Motion, MotionParams, trajectory};
 use ecpf_cli::metrics::joint_error_mm;
-use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, run_tracker};
+use ecpf_cli::run::{FrameRecord, FrameSink, RunOptions, run_tracker};
 
 /// Prints per-frame diagnostics (exemplar error, filter error, confidence) every 10 frames.
 struct Diagnostics {
@@ -128,9 +128,8 @@ fn ecpf_beats_the_classic_pf_on_a_short_walk() {
             &frames,
             &[0],
             &mut tracker,
-            InitMode::Auto,
             &mut sink,
-            None,
+            &RunOptions::default(),
         )
         .unwrap();
         eprintln!(
@@ -315,9 +314,8 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
             &frames,
             &[0],
             &mut tracker,
-            InitMode::Auto,
             &mut ecpf_cli::run::NullSink,
-            None,
+            &RunOptions::default(),
         )
         .unwrap();
         let mean = summary.error.mean_mm.unwrap();

@@ -9,7 +9,7 @@
 //! truth (no exemplar set needed), and writing the motion as BVH:
 //!
 //! ```
-//! use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, run_tracker};
+//! use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, RunOptions, run_tracker};
 //! use ecpf_core::BodyModel;
 //! use ecpf_vision::{FilterKind, Tracker, TrackerConfig};
 //!
@@ -29,9 +29,8 @@
 //! let model = BodyModel::new(info.body)?;
 //! let mut tracker = Tracker::new(config, model.clone(), vec![info.cameras[0].clone()], None)?;
 //! let mut states = States(Vec::new());
-//! let summary = run_tracker(
-//!     &mut take, &[1, 2, 3], &[0], &mut tracker, InitMode::GroundTruth, &mut states, None,
-//! )?;
+//! let options = RunOptions { init: InitMode::GroundTruth, ..RunOptions::default() };
+//! let summary = run_tracker(&mut take, &[1, 2, 3], &[0], &mut tracker, &mut states, &options)?;
 //! assert_eq!(summary.frames, 3);
 //! assert!(summary.error.mean_mm.is_some_and(|e| e < 500.0));
 //! let bvh = ecpf_cli::bvh_writer::bvh_text(&model, &states.0, 1.0 / info.fps);

@@ -16,9 +16,13 @@ use ecpf_cli::bvh::{
 use ecpf_cli::config::ConfigFile;
 use ecpf_cli::frames::{FrameSelection, parse_range};
 use ecpf_cli::mcap_log::McapWriter;
-use ecpf_cli::output::{ResultsWriter, RunDescription, RunReport, Timing, report_json};
+use ecpf_cli::output::{
+    ErrorFigures, ResultsWriter, RunDescription, RunReport, Timing, report_json,
+};
 use ecpf_cli::plot::{Series, write_error_plot};
-use ecpf_cli::run::{FrameRecord, FrameSink, InitMode, NullSink, RunSummary, SinkSet, run_tracker};
+use ecpf_cli::run::{
+    FrameRecord, FrameSink, InitMode, NullSink, RunOptions, RunSummary, SinkSet, run_tracker,
+};
 use ecpf_cli::sequence::{WriteOptions, write_sequence};
 use ecpf_cli::{FrameSource, SequenceError, synth};
 use ecpf_core::BodyModel;
@@ -125,6 +129,39 @@ struct SynthArgs {
     selection: SelectionArgs,
 }
 
+/// The offline smoothing's standard deviation when `--smooth` is given without one, s: the
+/// best of 0.05–0.2 s on the nine held-apart built-in takes (README, "Offline smoothing").
+const SMOOTH_DEFAULT_S: &str = "0.1";
+
+/// The offline smoothing of `run` and `compare`.
+#[derive(Args, Debug)]
+struct SmoothingArgs {
+    /// Offline: also smooth each estimated trajectory over time with a zero-phase Gaussian of
+    /// this standard deviation in seconds once the run is over, and report it beside the
+    /// filter's own, which is unchanged (`run`: also written to DIR/smoothed/; `compare`: a
+    /// row per filter).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        num_args = 0..=1,
+        default_missing_value = SMOOTH_DEFAULT_S,
+        allow_negative_numbers = true
+    )]
+    smooth: Option<f64>,
+}
+
+impl SmoothingArgs {
+    /// The standard deviation, s, refused unless finite and ≥ 0.
+    fn sigma_s(&self) -> anyhow::Result<Option<f64>> {
+        match self.smooth {
+            Some(s) if !(s.is_finite() && s >= 0.0) => bail!(BadInput(anyhow::anyhow!(
+                "--smooth {s}: expected a standard deviation in seconds ≥ 0, e.g. {SMOOTH_DEFAULT_S}"
+            ))),
+            s => Ok(s),
+        }
+    }
+}
+
 /// Where a run's frames come from, and the tracker's settings (shared by `run` and
 /// `compare`).
 #[derive(Args, Debug)]
@@ -195,6 +232,8 @@ struct RunArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1,
           default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
     connect: Option<String>,
+    #[command(flatten)]
+    smoothing: SmoothingArgs,
     /// Replace existing outputs.
     #[arg(long)]
     force: bool,
@@ -228,6 +267,8 @@ struct CompareArgs {
     /// Leave the multi-camera APF out.
     #[arg(long)]
     no_multi_camera: bool,
+    #[command(flatten)]
+    smoothing: SmoothingArgs,
     /// Print the results as JSON on stdout.
     #[arg(long)]
     json: bool,
@@ -653,6 +694,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             "--layers 0: at least 1 layer is needed"
         )));
     }
+    let smoothing_sigma_s = args.smoothing.sigma_s()?;
     let info = setup.info.clone();
     let frames = args
         .selection
@@ -717,14 +759,18 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             results: results.as_mut(),
             start,
         };
+        let options = RunOptions {
+            init: setup.init,
+            smoothing_sigma_s,
+            stop: Some(stop),
+        };
         run_tracker(
             setup.source.as_mut(),
             &frames,
             &cameras,
             &mut tracker,
-            setup.init,
             &mut both,
-            Some(stop),
+            &options,
         )
         .map_err(run_error)?
     };
@@ -807,17 +853,32 @@ fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
     );
     println!(
         "error: mean {}, median {}, max {} ({} frames without ground truth)",
-        mm(report.mean_error_mm),
-        mm(report.median_error_mm),
-        mm(report.max_error_mm),
+        mm(report.error.mean_error_mm),
+        mm(report.error.median_error_mm),
+        mm(report.error.max_error_mm),
         report.skipped_frames
     );
-    if report.mean_error_mm.is_some() {
+    let parts = |e: &ErrorFigures| {
         println!(
             "  posture (pelvises aligned): mean {}; pelvis along camera 0's line of sight: mean {} off",
-            mm(report.root_aligned_mean_error_mm),
-            mm(report.pelvis_depth_mean_abs_error_mm),
+            mm(e.root_aligned_mean_error_mm),
+            mm(e.pelvis_depth_mean_abs_error_mm),
         );
+    };
+    if report.error.mean_error_mm.is_some() {
+        parts(&report.error);
+    }
+    if let Some(s) = &report.smoothed
+        && s.error.mean_error_mm.is_some()
+    {
+        println!(
+            "smoothed offline (σ {} s): mean {}, median {}, max {}",
+            s.sigma_s,
+            mm(s.error.mean_error_mm),
+            mm(s.error.median_error_mm),
+            mm(s.error.max_error_mm),
+        );
+        parts(&s.error);
     }
     if !report.unobserved_frames.is_empty() {
         let frames = &report.unobserved_frames;
@@ -860,6 +921,7 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
     if args.every == 0 {
         bail!(BadInput(anyhow::anyhow!("--every 0: K must be at least 1")));
     }
+    let smoothing_sigma_s = args.smoothing.sigma_s()?;
     let frames_range = args
         .frames
         .as_deref()
@@ -943,14 +1005,18 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
                 .filter(|_| setup.needs_exemplars(*filter));
             let mut tracker = setup.tracker(&config, cameras, exemplars)?;
             let started = std::time::Instant::now();
+            let options = RunOptions {
+                init: setup.init,
+                smoothing_sigma_s,
+                stop: Some(stop),
+            };
             let summary = run_tracker(
                 setup.source.as_mut(),
                 frames,
                 cameras,
                 &mut tracker,
-                setup.init,
                 &mut NullSink,
-                Some(stop),
+                &options,
             )
             .map_err(run_error)?;
             if summary.interrupted {
@@ -969,6 +1035,7 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
                     1
                 },
                 frames: summary.frames,
+                smoothing_sigma_s: None,
                 mean_error_mm: summary.error.mean_mm,
                 max_error_mm: summary.error.max_mm,
                 likelihood_evaluations_per_frame: summary.evaluations_per_frame,
@@ -979,15 +1046,29 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
                     .map(|f| (f.frame, f.error_mm))
                     .collect(),
             };
-            if !args.json {
-                eprintln!(
-                    "{label:<16} {:<7} mean {:>6} mm, max {:>6} mm",
-                    condition.name,
-                    fmt_mm(row.mean_error_mm),
-                    fmt_mm(row.max_error_mm)
-                );
+            let smoothed = summary.smoothed.as_ref().map(|s| CompareRow {
+                label: format!("{label}, smoothed {} s", s.sigma_s),
+                smoothing_sigma_s: Some(s.sigma_s),
+                mean_error_mm: s.error.mean_mm,
+                max_error_mm: s.error.max_mm,
+                per_frame: s.per_frame.iter().map(|f| (f.frame, f.error_mm)).collect(),
+                filter: row.filter.clone(),
+                cameras: row.cameras.clone(),
+                condition: row.condition.clone(),
+                ..row
+            });
+            for row in std::iter::once(row).chain(smoothed) {
+                if !args.json {
+                    eprintln!(
+                        "{:<16} {:<7} mean {:>6} mm, max {:>6} mm",
+                        row.label,
+                        condition.name,
+                        fmt_mm(row.mean_error_mm),
+                        fmt_mm(row.max_error_mm)
+                    );
+                }
+                rows.push(row);
             }
-            rows.push(row);
         }
     }
     let table = compare_table(&rows, args);
@@ -1014,6 +1095,8 @@ struct CompareRow {
     particles: usize,
     layers: usize,
     frames: usize,
+    /// The offline smoothing's standard deviation, s, for a smoothed row.
+    smoothing_sigma_s: Option<f64>,
     mean_error_mm: Option<f64>,
     max_error_mm: Option<f64>,
     likelihood_evaluations_per_frame: f64,
@@ -1036,6 +1119,7 @@ fn compare_json(rows: &[CompareRow]) -> serde_json::Value {
                     "particles": r.particles,
                     "layers": r.layers,
                     "frames": r.frames,
+                    "smoothing_sigma_s": r.smoothing_sigma_s,
                     "mean_error_mm": r.mean_error_mm,
                     "max_error_mm": r.max_error_mm,
                     "likelihood_evaluations_per_frame": r.likelihood_evaluations_per_frame,
@@ -1092,13 +1176,16 @@ fn write_compare(
         ecpf_cli::atomic::write_file(&tmp.join("table.md"), table.as_bytes())?;
         let json = serde_json::to_string_pretty(&compare_json(rows))? + "\n";
         ecpf_cli::atomic::write_file(&tmp.join("table.json"), json.as_bytes())?;
-        let mut csv = String::from("filter,cameras,condition,frame,error_mm\n");
+        let mut csv = String::from("filter,cameras,smoothing_sigma_s,condition,frame,error_mm\n");
         for r in rows {
             let cameras: Vec<String> = r.cameras.iter().map(|c| c.to_string()).collect();
+            let smoothing = r
+                .smoothing_sigma_s
+                .map_or_else(String::new, |s| s.to_string());
             for (frame, error) in &r.per_frame {
                 let error = error.map_or_else(String::new, |e| e.to_string());
                 csv.push_str(&format!(
-                    "{},{},{},{frame},{error}\n",
+                    "{},{},{smoothing},{},{frame},{error}\n",
                     r.filter,
                     cameras.join(" "),
                     r.condition

@@ -13,6 +13,7 @@
 //! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
 //! | `error.png` | the per-frame error plot ([`crate::plot`]), when the take has ground truth |
 //! | `overlay/NNNNNN.png` | with `--overlay`: camera 0's frame with the estimate (green) and the truth (red) drawn on it |
+//! | `smoothed/` | with `ecpf run --smooth SECONDS`: the offline-smoothed trajectory ([`crate::run::SmoothedRun`]) as `joints.csv` and `pose.csv` (as above, without `std_mm`), `errors.csv` (`frame,time_s,error_mm,root_aligned_error_mm,pelvis_depth_error_mm`) and `motion.bvh`; `error.png` then plots it too |
 //!
 //! The folder is written under a temporary name beside `DIR` and renamed when complete, also
 //! after Ctrl-C (it then holds the frames done).
@@ -20,15 +21,16 @@
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
-use ecpf_core::{BodyModel, Camera, DOF_NAMES, Joint, Pt2, lift::BONES};
+use ecpf_core::{BodyModel, BodyState, Camera, DOF_NAMES, JOINT_COUNT, Joint, Pt2, lift::BONES};
 use image::{Rgb, RgbImage};
 use serde::Serialize;
 
 use crate::atomic::{AtomicFile, check_target_dir, install_dir, temp_dir_for};
 use crate::bvh_writer::{bvh_hierarchy, bvh_motion_header, bvh_motion_line};
 use crate::error::{Result, SequenceError};
+use crate::metrics::ErrorSummary;
 use crate::plot::{Series, write_error_plot};
-use crate::run::{FrameRecord, FrameSink, RunSummary};
+use crate::run::{FrameRecord, FrameSink, RunSummary, SmoothedRun};
 use crate::source::{Joints, SequenceInfo};
 
 /// What was run, for the report.
@@ -63,6 +65,26 @@ pub struct RunReport {
     pub estimated_frames: usize,
     /// Frames without ground truth (left out of the error figures).
     pub skipped_frames: usize,
+    /// The filter's error figures (their fields appear at the top level of the JSON).
+    #[serde(flatten)]
+    pub error: ErrorFigures,
+    /// Frames without an observation the filter could use.
+    pub unobserved_frames: Vec<i64>,
+    /// Frames where the track was (re-)initialised.
+    pub initialized_frames: Vec<i64>,
+    /// Likelihood evaluations per frame.
+    pub likelihood_evaluations_per_frame: f64,
+    /// Whether the run was stopped early (Ctrl-C).
+    pub interrupted: bool,
+    /// The figures of the offline-smoothed trajectory (`ecpf run --smooth`); absent from the
+    /// JSON without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smoothed: Option<SmoothedReport>,
+}
+
+/// The error figures of a trajectory, with the names the JSON promises.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ErrorFigures {
     /// Mean 3D joint error, mm (`null` without ground truth).
     pub mean_error_mm: Option<f64>,
     /// Median error, mm.
@@ -77,14 +99,30 @@ pub struct RunReport {
     pub root_aligned_mean_error_mm: Option<f64>,
     /// Mean absolute error of the pelvis along camera 0's line of sight, mm.
     pub pelvis_depth_mean_abs_error_mm: Option<f64>,
-    /// Frames without an observation the filter could use.
-    pub unobserved_frames: Vec<i64>,
-    /// Frames where the track was (re-)initialised.
-    pub initialized_frames: Vec<i64>,
-    /// Likelihood evaluations per frame.
-    pub likelihood_evaluations_per_frame: f64,
-    /// Whether the run was stopped early (Ctrl-C).
-    pub interrupted: bool,
+}
+
+impl From<&ErrorSummary> for ErrorFigures {
+    fn from(e: &ErrorSummary) -> Self {
+        Self {
+            mean_error_mm: e.mean_mm,
+            median_error_mm: e.median_mm,
+            p90_error_mm: e.p90_mm,
+            max_error_mm: e.max_mm,
+            share_under_100mm: e.share_under_100mm,
+            root_aligned_mean_error_mm: e.root_aligned_mean_mm,
+            pelvis_depth_mean_abs_error_mm: e.pelvis_depth_mean_abs_mm,
+        }
+    }
+}
+
+/// The offline-smoothed trajectory's part of the report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SmoothedReport {
+    /// The kernel's standard deviation, s.
+    pub sigma_s: f64,
+    /// Its error figures.
+    #[serde(flatten)]
+    pub error: ErrorFigures,
 }
 
 impl RunReport {
@@ -96,17 +134,15 @@ impl RunReport {
             frames: summary.frames,
             estimated_frames: summary.estimated,
             skipped_frames: e.skipped,
-            mean_error_mm: e.mean_mm,
-            median_error_mm: e.median_mm,
-            p90_error_mm: e.p90_mm,
-            max_error_mm: e.max_mm,
-            share_under_100mm: e.share_under_100mm,
-            root_aligned_mean_error_mm: e.root_aligned_mean_mm,
-            pelvis_depth_mean_abs_error_mm: e.pelvis_depth_mean_abs_mm,
+            error: ErrorFigures::from(e),
             unobserved_frames: summary.unobserved.clone(),
             initialized_frames: summary.initialized.clone(),
             likelihood_evaluations_per_frame: summary.evaluations_per_frame,
             interrupted: summary.interrupted,
+            smoothed: summary.smoothed.as_ref().map(|s| SmoothedReport {
+                sigma_s: s.sigma_s,
+                error: ErrorFigures::from(&s.error),
+            }),
         }
     }
 }
@@ -163,6 +199,61 @@ fn cell(v: Option<f64>) -> String {
         .map_or_else(String::new, |v| format!("{v}"))
 }
 
+/// The header of `joints.csv`.
+const JOINTS_HEADER: &str = "frame,time_s,joint,x_mm,y_mm,z_mm,std_mm\n";
+
+/// The header of `pose.csv`.
+fn pose_header() -> String {
+    format!("frame,time_s,{}\n", DOF_NAMES.join(","))
+}
+
+/// Starts `joints.csv` and `pose.csv` in `dir`, headers written.
+fn start_joints_and_pose(dir: &Path) -> Result<(AtomicFile, AtomicFile)> {
+    let mut joints = AtomicFile::create(&dir.join("joints.csv"), true)?;
+    joints.write_all(JOINTS_HEADER.as_bytes())?;
+    let mut pose = AtomicFile::create(&dir.join("pose.csv"), true)?;
+    pose.write_all(pose_header().as_bytes())?;
+    Ok((joints, pose))
+}
+
+/// The `joints.csv` rows of frame `n` at `t` s: every joint in mm, with its spread when known.
+fn joints_rows(n: i64, t: f64, joints: &Joints, std_mm: Option<&[f64; JOINT_COUNT]>) -> String {
+    let mut text = String::with_capacity(15 * 64);
+    for joint in Joint::ALL {
+        let p = joints[joint.index()] * 1000.0;
+        let std = std_mm.map(|s| s[joint.index()]);
+        text.push_str(&format!(
+            "{n},{t},{},{},{},{},{}\n",
+            joint.name(),
+            p.x,
+            p.y,
+            p.z,
+            cell(std)
+        ));
+    }
+    text
+}
+
+/// The `pose.csv` row of frame `n` at `t` s.
+fn pose_row(n: i64, t: f64, state: &BodyState) -> String {
+    let values: Vec<String> = state.iter().map(|v| format!("{v}")).collect();
+    format!("{n},{t},{}\n", values.join(","))
+}
+
+/// Starts the BVH file `path` of `model`: the hierarchy and the motion header for `frames`
+/// frames `frame_time_s` apart; the motion lines follow.
+fn start_bvh(
+    path: &Path,
+    model: &BodyModel,
+    frames: usize,
+    frame_time_s: f64,
+) -> Result<AtomicFile> {
+    let mut bvh = AtomicFile::create(path, true)?;
+    bvh.write_all(bvh_hierarchy(model).as_bytes())?;
+    bvh.write_all(bvh_motion_header(frames, frame_time_s).as_bytes())?;
+    Ok(bvh)
+}
+
 /// The files written frame by frame.
 struct StreamedFiles {
     joints: AtomicFile,
@@ -171,6 +262,9 @@ struct StreamedFiles {
     /// The BVH's motion lines, prefixed with the header at the end.
     bvh_frames: AtomicFile,
 }
+
+/// The results folder's subfolder of the offline-smoothed trajectory.
+pub const SMOOTHED_DIR: &str = "smoothed";
 
 /// Name of the BVH motion lines while the run goes.
 const BVH_FRAMES_FILE: &str = ".motion-frames.txt";
@@ -209,10 +303,7 @@ impl ResultsWriter {
         check_target_dir(dest, force)?;
         let tmp = temp_dir_for(dest)?;
         let open = |name: &str| AtomicFile::create(&tmp.join(name), true);
-        let mut joints = open("joints.csv")?;
-        joints.write_all(b"frame,time_s,joint,x_mm,y_mm,z_mm,std_mm\n")?;
-        let mut pose = open("pose.csv")?;
-        pose.write_all(format!("frame,time_s,{}\n", DOF_NAMES.join(",")).as_bytes())?;
+        let (joints, pose) = start_joints_and_pose(&tmp)?;
         let mut errors = open("errors.csv")?;
         let camera_columns: Vec<String> = description
             .cameras
@@ -289,6 +380,41 @@ impl ResultsWriter {
         })
     }
 
+    /// The folder `smoothed/`: the offline-smoothed trajectory's joints, pose, errors and BVH.
+    fn write_smoothed(&self, smoothed: &SmoothedRun, bvh_frame_time_s: f64) -> Result<()> {
+        let dir = self.tmp.join(SMOOTHED_DIR);
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let (mut joints, mut pose) = start_joints_and_pose(&dir)?;
+        let mut errors = AtomicFile::create(&dir.join("errors.csv"), true)?;
+        errors.write_all(b"frame,time_s,error_mm,root_aligned_error_mm,pelvis_depth_error_mm\n")?;
+        let mut bvh = start_bvh(
+            &dir.join("motion.bvh"),
+            &self.model,
+            smoothed.frames.len(),
+            bvh_frame_time_s,
+        )?;
+        for (f, e) in smoothed.frames.iter().zip(&smoothed.per_frame) {
+            let (n, t) = (f.number, f.time_s);
+            joints.write_all(joints_rows(n, t, &f.joints_in_world, None).as_bytes())?;
+            pose.write_all(pose_row(n, t, &f.state).as_bytes())?;
+            errors.write_all(
+                format!(
+                    "{n},{t},{},{},{}\n",
+                    cell(e.error_mm),
+                    cell(e.root_aligned_error_mm),
+                    cell(e.pelvis_depth_error_mm)
+                )
+                .as_bytes(),
+            )?;
+            bvh.write_all(bvh_motion_line(&self.model, &f.state).as_bytes())?;
+            bvh.write_all(b"\n")?;
+        }
+        for file in [joints, pose, errors, bvh] {
+            file.commit()?;
+        }
+        Ok(())
+    }
+
     fn finish_inner(&mut self, summary: &RunSummary) -> Result<()> {
         let report = RunReport::new(&self.description, summary);
         let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
@@ -305,10 +431,14 @@ impl ResultsWriter {
         }
         // motion.bvh: the hierarchy, the header now that the count is known, then the frames.
         let frames_path = self.tmp.join(BVH_FRAMES_FILE);
-        let mut bvh = AtomicFile::create(&self.tmp.join("motion.bvh"), true)?;
-        bvh.write_all(bvh_hierarchy(&self.model).as_bytes())?;
         let step = self.min_step.unwrap_or(1).max(1) as f64;
-        bvh.write_all(bvh_motion_header(self.bvh_count, step * self.frame_time_s).as_bytes())?;
+        let bvh_frame_time_s = step * self.frame_time_s;
+        let mut bvh = start_bvh(
+            &self.tmp.join("motion.bvh"),
+            &self.model,
+            self.bvh_count,
+            bvh_frame_time_s,
+        )?;
         let reader = BufReader::new(std::fs::File::open(&frames_path).map_err(io(&frames_path))?);
         for line in reader.lines() {
             let line = line.map_err(io(&frames_path))?;
@@ -317,22 +447,35 @@ impl ResultsWriter {
         }
         bvh.commit()?;
         std::fs::remove_file(&frames_path).map_err(io(&frames_path))?;
+        if let Some(smoothed) = &summary.smoothed {
+            self.write_smoothed(smoothed, bvh_frame_time_s)?;
+        }
         if summary.error.evaluated > 0 {
-            let series = Series {
+            let mut series = vec![Series {
                 label: self.description.filter.clone(),
                 points: summary
                     .per_frame
                     .iter()
                     .map(|f| (f.frame, f.error_mm))
                     .collect(),
-            };
+            }];
+            if let Some(smoothed) = &summary.smoothed {
+                series.push(Series {
+                    label: format!("{}, smoothed", self.description.filter),
+                    points: smoothed
+                        .per_frame
+                        .iter()
+                        .map(|f| (f.frame, f.error_mm))
+                        .collect(),
+                });
+            }
             write_error_plot(
                 &self.tmp.join("error.png"),
                 &format!(
                     "{} on {}: mean joint error per frame",
                     self.description.filter, self.description.sequence
                 ),
-                &[series],
+                &series,
             )?;
         }
         install_dir(&self.tmp, &self.dest, self.force)
@@ -356,26 +499,11 @@ impl FrameSink for ResultsWriter {
         }
         self.last_number = Some(n);
         if let Some(joints) = &r.joints_in_world {
-            let mut text = String::with_capacity(15 * 64);
-            for joint in Joint::ALL {
-                let p = joints[joint.index()] * 1000.0;
-                let std = r.joint_std_mm.map(|s| s[joint.index()]);
-                text.push_str(&format!(
-                    "{n},{t},{},{},{},{},{}\n",
-                    joint.name(),
-                    p.x,
-                    p.y,
-                    p.z,
-                    cell(std)
-                ));
-            }
-            files.joints.write_all(text.as_bytes())?;
+            let rows = joints_rows(n, t, joints, r.joint_std_mm.as_ref());
+            files.joints.write_all(rows.as_bytes())?;
         }
         if let Some(state) = &r.estimate {
-            let values: Vec<String> = state.iter().map(|v| format!("{v}")).collect();
-            files
-                .pose
-                .write_all(format!("{n},{t},{}\n", values.join(",")).as_bytes())?;
+            files.pose.write_all(pose_row(n, t, state).as_bytes())?;
             let line = bvh_motion_line(&self.model, state);
             files.bvh_frames.write_all(line.as_bytes())?;
             files.bvh_frames.write_all(b"\n")?;

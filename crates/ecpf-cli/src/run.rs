@@ -6,7 +6,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use ecpf_core::{BodyState, Camera};
+use ecpf_core::{BodyState, Camera, smooth_trajectory};
 use ecpf_vision::{
     BackgroundFrame, BackgroundModel, BackgroundParams, CleanupParams, CleanupScratch, FrameResult,
     Tracker, ViewInput, clean_mask_into, luma_into, mask_from_precomputed_into,
@@ -26,6 +26,31 @@ pub enum InitMode {
     Auto,
     /// From the ground truth of the first frame, by IK (controlled experiments only).
     GroundTruth,
+}
+
+/// How [`run_tracker`] runs, beyond the frames and the tracker.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions<'a> {
+    /// How the track starts.
+    pub init: InitMode,
+    /// When set, the estimated trajectory is also smoothed offline once the run is over, with
+    /// a zero-phase Gaussian kernel of this standard deviation in seconds
+    /// ([`ecpf_core::smooth_trajectory`]), and scored like the filter's
+    /// ([`RunSummary::smoothed`]). The filter itself, and what the sinks get frame by frame,
+    /// are unchanged.
+    pub smoothing_sigma_s: Option<f64>,
+    /// When it becomes true (Ctrl-C), the run ends after the current frame.
+    pub stop: Option<&'a AtomicBool>,
+}
+
+impl Default for RunOptions<'_> {
+    fn default() -> Self {
+        Self {
+            init: InitMode::Auto,
+            smoothing_sigma_s: None,
+            stop: None,
+        }
+    }
 }
 
 /// Everything known about one tracked frame, as a [`FrameSink`] receives it.
@@ -153,6 +178,48 @@ pub struct RunSummary {
     pub evaluations_per_frame: f64,
     /// Whether the run was stopped early (Ctrl-C); the figures cover the frames done.
     pub interrupted: bool,
+    /// The offline-smoothed trajectory and its errors, when [`RunOptions::smoothing_sigma_s`]
+    /// asked for it.
+    pub smoothed: Option<SmoothedRun>,
+}
+
+/// The estimated trajectory after offline, zero-phase smoothing
+/// ([`ecpf_core::smooth_trajectory`]). Each stretch between re-initialisations is smoothed on
+/// its own, on the frames' timestamps, so dropped frames weigh by their distance in time.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SmoothedRun {
+    /// The kernel's standard deviation, s.
+    pub sigma_s: f64,
+    /// The smoothed frames: every frame with an estimate, in order.
+    #[serde(skip)]
+    pub frames: Vec<SmoothedFrame>,
+    /// The error statistics of the smoothed joints.
+    pub error: ErrorSummary,
+    /// The per-frame errors, aligned with [`SmoothedRun::frames`].
+    pub per_frame: Vec<FrameError>,
+}
+
+/// One frame of a [`SmoothedRun`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmoothedFrame {
+    /// The source's frame number.
+    pub number: i64,
+    /// Time since the take's first frame, s.
+    pub time_s: f64,
+    /// The smoothed state.
+    pub state: BodyState,
+    /// Its joints, world frame, m.
+    pub joints_in_world: Joints,
+}
+
+/// One estimated frame, kept for the offline smoothing.
+struct TrajectoryPoint {
+    number: i64,
+    time_s: f64,
+    state: BodyState,
+    /// The particles were (re-)initialised here: the trajectory may jump.
+    initialized: bool,
+    truth: Option<Joints>,
 }
 
 /// Silhouettes for takes without masks: a per-pixel Gaussian mixture per camera, learned from
@@ -225,30 +292,81 @@ impl Silhouettes {
 }
 
 /// Runs `tracker` over `frames` of `source` (using the cameras `cameras`, camera 0 of the
-/// tracker first), sending each result to `sink`. `init` picks the start; ground truth is read
+/// tracker first), sending each result to `sink`. `options.init` picks the start; ground truth is read
 /// only for scoring and for [`InitMode::GroundTruth`].
 ///
-/// When `stop` becomes true (Ctrl-C), the run ends after the current frame. Whether it ends
-/// that way or completes, the sink's [`FrameSink::finish`] is called with the frames done, so
-/// its files are complete and readable. When a frame fails (a corrupt file), `finish` is not
-/// called and the error is returned: sinks drop their temporary files, so nothing is written.
+/// When `options.stop` becomes true (Ctrl-C), the run ends after the current frame. Whether it
+/// ends that way or completes, the offline smoothing (if asked for) runs on the frames done and
+/// the sink's [`FrameSink::finish`] is called with them, so its files are complete and
+/// readable. When a frame fails (a corrupt file), `finish` is not called and the error is
+/// returned: sinks drop their temporary files, so nothing is written.
 pub fn run_tracker(
     source: &mut dyn FrameSource,
     frames: &[i64],
     cameras: &[usize],
     tracker: &mut Tracker,
-    init: InitMode,
     sink: &mut dyn FrameSink,
-    stop: Option<&AtomicBool>,
+    options: &RunOptions<'_>,
 ) -> Result<RunSummary> {
     let mut state = RunState::new(frames.len());
-    let outcome = track_frames(
-        source, frames, cameras, tracker, init, sink, stop, &mut state,
-    );
-    outcome?;
-    let summary = state.summary();
+    track_frames(source, frames, cameras, tracker, sink, options, &mut state)?;
+    let mut summary = state.summary();
+    if let Some(sigma_s) = options.smoothing_sigma_s {
+        let eval_cameras: Vec<Camera> = cameras
+            .iter()
+            .map(|&c| source.info().cameras[c].clone())
+            .collect();
+        summary.smoothed = Some(smooth_run(
+            tracker,
+            &state.trajectory,
+            &eval_cameras,
+            sigma_s,
+        )?);
+    }
     sink.finish(&summary)?;
     Ok(summary)
+}
+
+/// Smooths the estimated `trajectory` and scores it.
+fn smooth_run(
+    tracker: &Tracker,
+    trajectory: &[TrajectoryPoint],
+    eval_cameras: &[Camera],
+    sigma_s: f64,
+) -> Result<SmoothedRun> {
+    let model = tracker.model();
+    let times_s: Vec<f64> = trajectory.iter().map(|p| p.time_s).collect();
+    let states: Vec<BodyState> = trajectory.iter().map(|p| p.state).collect();
+    let starts: Vec<bool> = trajectory.iter().map(|p| p.initialized).collect();
+    let smoothed = smooth_trajectory(model.state_space(), &times_s, &states, &starts, sigma_s)
+        .map_err(|e| SequenceError::Argument {
+            name: "smoothing",
+            value: sigma_s.to_string(),
+            expected: e.to_string(),
+        })?;
+    let mut frames = Vec::with_capacity(trajectory.len());
+    let mut per_frame = Vec::with_capacity(trajectory.len());
+    for (point, state) in trajectory.iter().zip(smoothed) {
+        let joints_in_world = model.forward_kinematics(&state).joints_in_world;
+        per_frame.push(FrameError::new(
+            point.number,
+            &joints_in_world,
+            point.truth.as_ref(),
+            eval_cameras,
+        ));
+        frames.push(SmoothedFrame {
+            number: point.number,
+            time_s: point.time_s,
+            state,
+            joints_in_world,
+        });
+    }
+    Ok(SmoothedRun {
+        sigma_s,
+        frames,
+        error: ErrorSummary::from_frames(&per_frame),
+        per_frame,
+    })
 }
 
 /// What a run accumulates frame by frame.
@@ -261,6 +379,7 @@ struct RunState {
     evaluations: usize,
     done: usize,
     interrupted: bool,
+    trajectory: Vec<TrajectoryPoint>,
 }
 
 impl RunState {
@@ -274,6 +393,7 @@ impl RunState {
             evaluations: 0,
             done: 0,
             interrupted: false,
+            trajectory: Vec::new(),
         }
     }
 
@@ -288,19 +408,18 @@ impl RunState {
             times: self.times,
             evaluations_per_frame: self.evaluations as f64 / self.done.max(1) as f64,
             interrupted: self.interrupted,
+            smoothed: None,
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn track_frames(
     source: &mut dyn FrameSource,
     frames: &[i64],
     cameras: &[usize],
     tracker: &mut Tracker,
-    init: InitMode,
     sink: &mut dyn FrameSink,
-    stop: Option<&AtomicBool>,
+    options: &RunOptions<'_>,
     state: &mut RunState,
 ) -> Result<()> {
     let info = source.info().clone();
@@ -310,7 +429,7 @@ fn track_frames(
         expected: "at least one frame to track".to_string(),
     })?;
     let eval_cameras: Vec<Camera> = cameras.iter().map(|&c| info.cameras[c].clone()).collect();
-    match init {
+    match options.init {
         InitMode::GroundTruth => {
             let joints = source
                 .ground_truth(first)?
@@ -336,7 +455,7 @@ fn track_frames(
     let mut grays: Vec<GrayImage> = Vec::new();
     let mut masks: Vec<GrayImage> = Vec::new();
     for &number in frames {
-        if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+        if options.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             state.interrupted = true;
             break;
         }
@@ -397,9 +516,19 @@ fn track_frames(
             }
             None => FrameError::without_figures(number),
         };
+        let time_s = (number - info.frame_start) as f64 / info.fps;
+        if let Some(estimate) = result.estimate {
+            state.trajectory.push(TrajectoryPoint {
+                number,
+                time_s,
+                state: estimate,
+                initialized: result.initialized,
+                truth,
+            });
+        }
         sink.frame(&FrameRecord {
             number,
-            time_s: (number - info.frame_start) as f64 / info.fps,
+            time_s,
             result: &result,
             error: Some(&error).filter(|e| e.error_mm.is_some()),
             truth: truth.as_ref(),

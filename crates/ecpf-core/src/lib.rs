@@ -15,6 +15,7 @@
 //! - [`lift`]: Taylor's (2000) lifting of 2D joints to 3D with relative-depth labels, and
 //!   [`BodyModel::inverse_kinematics`] from 3D joints back to the state.
 //! - Log-weight normalisation, N_eff, four [`ResamplingScheme`]s, angle-aware means.
+//! - [`smooth_trajectory`]: offline, zero-phase smoothing of an estimated trajectory in time.
 //!
 //! It does no IO of any kind. Every random draw comes from a seeded stream per particle
 //! ([`rng`]), so a seed gives bit-identical results with or without rayon.
@@ -63,6 +64,7 @@ pub mod lift;
 mod math;
 mod resample;
 pub mod rng;
+mod smooth;
 mod space;
 mod weights;
 
@@ -84,5 +86,6 @@ pub use resample::{
     Resampler, ResamplingScheme, multinomial_into, residual_into, stratified_into, systematic_into,
 };
 pub use rng::FilterRng;
+pub use smooth::{KERNEL_REACH_SIGMAS, smooth_trajectory};
 pub use space::StateSpace;
 pub use weights::{Normalization, effective_sample_size, normalize_log_weights};
