@@ -279,7 +279,9 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// arm priors, 844 mm before the floor-contact prior). The bound on EC-PF, 240 mm, the
 /// measured figure plus about 20 %, is a guard against regressions, far above the paper's
 /// 80 mm, which EC-PF does not reach yet (README, Status). The PF must stay at least 2× worse,
-/// the target ratio (measured 4.7×).
+/// the target ratio (measured 4.7×). Smoothed offline (σ 0.1 s, across the gap by
+/// time), EC-PF's trajectory must be at least 5 % better than the filter's own (measured
+/// 176 mm, 10 % better; the PF's 925 mm).
 #[test]
 fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     let set = small_exemplars();
@@ -294,6 +296,7 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     .unwrap();
     assert_eq!(frames.len(), 175);
     let mut means = Vec::new();
+    let mut smoothed_means = Vec::new();
     for filter in [FilterKind::Ecpf, FilterKind::Pf] {
         let config = TrackerConfig {
             filter,
@@ -315,12 +318,20 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
             &[0],
             &mut tracker,
             &mut ecpf_cli::run::NullSink,
-            &RunOptions::default(),
+            &RunOptions {
+                smoothing_sigma_s: Some(0.1),
+                ..RunOptions::default()
+            },
         )
         .unwrap();
         let mean = summary.error.mean_mm.unwrap();
-        eprintln!("{} through the drop: mean {mean:.0} mm", filter.name());
+        let smoothed = summary.smoothed.and_then(|s| s.error.mean_mm).unwrap();
+        eprintln!(
+            "{} through the drop: mean {mean:.0} mm, smoothed offline {smoothed:.0} mm",
+            filter.name()
+        );
         means.push(mean);
+        smoothed_means.push(smoothed);
     }
     assert!(
         means[0] < 240.0,
@@ -331,6 +342,12 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
         means[1] > 2.0 * means[0],
         "PF {:.0} mm is not measurably worse than EC-PF {:.0} mm",
         means[1],
+        means[0]
+    );
+    assert!(
+        smoothed_means[0] < 0.95 * means[0],
+        "smoothing EC-PF's trajectory gave {:.0} mm against the filter's {:.0} mm",
+        smoothed_means[0],
         means[0]
     );
 }
