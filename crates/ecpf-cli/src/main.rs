@@ -868,17 +868,22 @@ fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
     if report.error.mean_error_mm.is_some() {
         parts(&report.error);
     }
-    if let Some(s) = &report.smoothed
-        && s.error.mean_error_mm.is_some()
-    {
-        println!(
-            "smoothed offline (σ {} s): mean {}, median {}, max {}",
-            s.sigma_s,
-            mm(s.error.mean_error_mm),
-            mm(s.error.median_error_mm),
-            mm(s.error.max_error_mm),
-        );
-        parts(&s.error);
+    if let Some(s) = &report.smoothed {
+        if s.error.mean_error_mm.is_some() {
+            println!(
+                "smoothed offline (σ {} s): mean {}, median {}, max {}",
+                s.sigma_s,
+                mm(s.error.mean_error_mm),
+                mm(s.error.median_error_mm),
+                mm(s.error.max_error_mm),
+            );
+            parts(&s.error);
+        } else {
+            println!(
+                "smoothed offline (σ {} s): no ground truth to score it",
+                s.sigma_s
+            );
+        }
     }
     if !report.unobserved_frames.is_empty() {
         let frames = &report.unobserved_frames;
