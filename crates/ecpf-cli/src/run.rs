@@ -312,10 +312,7 @@ pub fn run_tracker(
     track_frames(source, frames, cameras, tracker, sink, options, &mut state)?;
     let mut summary = state.summary();
     if let Some(sigma_s) = options.smoothing_sigma_s {
-        let eval_cameras: Vec<Camera> = cameras
-            .iter()
-            .map(|&c| source.info().cameras[c].clone())
-            .collect();
+        let eval_cameras = scored_cameras(source.info(), cameras);
         summary.smoothed = Some(smooth_run(
             tracker,
             &state.trajectory,
@@ -325,6 +322,12 @@ pub fn run_tracker(
     }
     sink.finish(&summary)?;
     Ok(summary)
+}
+
+/// The take's cameras the run uses, camera 0 of the tracker first: the errors are scored in
+/// them.
+fn scored_cameras(info: &crate::SequenceInfo, cameras: &[usize]) -> Vec<Camera> {
+    cameras.iter().map(|&c| info.cameras[c].clone()).collect()
 }
 
 /// Smooths the estimated `trajectory` and scores it.
@@ -428,7 +431,7 @@ fn track_frames(
         value: "none".to_string(),
         expected: "at least one frame to track".to_string(),
     })?;
-    let eval_cameras: Vec<Camera> = cameras.iter().map(|&c| info.cameras[c].clone()).collect();
+    let eval_cameras = scored_cameras(&info, cameras);
     match options.init {
         InitMode::GroundTruth => {
             let joints = source
@@ -517,7 +520,8 @@ fn track_frames(
             None => FrameError::without_figures(number),
         };
         let time_s = (number - info.frame_start) as f64 / info.fps;
-        if let Some(estimate) = result.estimate {
+        // Kept only for the offline smoothing.
+        if let (Some(estimate), Some(_)) = (result.estimate, options.smoothing_sigma_s) {
             state.trajectory.push(TrajectoryPoint {
                 number,
                 time_s,
