@@ -291,12 +291,16 @@ enum ExemplarsCommand {
         /// Replace an existing file.
         #[arg(long)]
         force: bool,
-        /// Exemplars kept after pruning.
-        #[arg(long, default_value_t = 400)]
-        target: usize,
-        /// Headings of the subject relative to the camera.
-        #[arg(long, default_value_t = 24)]
-        headings: usize,
+        /// Exemplars kept after pruning [default: the built-in set's].
+        #[arg(long)]
+        target: Option<usize>,
+        /// Headings of the subject relative to the camera, evenly spaced [default: the
+        /// built-in set's].
+        #[arg(long)]
+        headings: Option<usize>,
+        /// Poses sampled evenly over each training take [default: the built-in set's].
+        #[arg(long)]
+        frames_per_motion: Option<usize>,
     },
     /// Describe an exemplar set file.
     Info {
@@ -1239,11 +1243,14 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<()> {
             force,
             target,
             headings,
+            frames_per_motion,
         } => {
+            let default = BuildParams::default();
             let params = BuildParams {
-                target: *target,
-                headings: *headings,
-                ..BuildParams::default()
+                target: target.unwrap_or(default.target),
+                headings: headings.unwrap_or(default.headings),
+                frames_per_motion: frames_per_motion.unwrap_or(default.frames_per_motion),
+                ..default
             };
             let (set, provenance) = build_exemplar_set(&params).map_err(bad)?;
             save_exemplar_set(&set, &provenance, out, *force).map_err(|e| match &e {
