@@ -339,6 +339,11 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "joint_trust",
         ),
         (
+            "temperature.toml",
+            "[tracker]\ncandidate_temperature = -1.0\n",
+            "candidate_temperature",
+        ),
+        (
             "heading.toml",
             "[tracker.likelihood.heading]\nsigma_rad = 0.0\n",
             "heading.sigma_rad",

@@ -1,6 +1,17 @@
 //! Building, pruning, saving and caching EC-PF exemplar sets (§4.2 step 1, §5.1: "a set of 400
 //! exemplars was pruned to a shortlist of representative shape contexts").
 //!
+//! The default set keeps 2 400 exemplars, six times the paper's 400, rendered at 36 headings
+//! rather than 24. Monocular depth comes from the matched exemplars' 3D poses, so a denser set
+//! leaves less depth error in the match. On the nine held-apart takes (seed 0), the sum of
+//! EC-PF's mean errors fell from 1 263 mm with 400 exemplars at 24 headings to 1 132 mm with
+//! 2 400 at 36 (sets built without the CMU walks, the matching as it was). Also measured
+//! then: 1 178 mm for 1 200 exemplars at 24 headings and 1 180 mm for 2 000 from twice the
+//! poses at 24 headings. With a shortlist of 16 and the candidates averaged, 3 200
+//! exemplars at 48 headings gave 1 047 mm against 1 036 mm for 2 400 at 36:
+//! the gain has levelled off. The cost per frame stays small because the shapeme stage ranks
+//! the whole set cheaply before the exact pruning.
+//!
 //! # Training data
 //!
 //! Exemplars are rendered from *training* takes only: the built-in motions ([`crate::gait`])
@@ -33,10 +44,10 @@
 //!
 //! The candidates (thousands) are pruned to [`BuildParams::target`] medoids, actual
 //! exemplars. The full eq. (12) Hungarian cost for every pair is far too slow (≈ 1 ms a pair
-//! for 100 × 100 points: hours for the 16.6 million pairs of the default's 5 760 candidates),
+//! for 100 × 100 points: hours for the 37 million pairs of the default's 8 640 candidates),
 //! and even Mori, Belongie & Malik's representative-shape-context distance, symmetrised, costs
 //! `2·r·n` eq. (11) evaluations a pair (r = 16, n = 100; [`shortlist`] scores ≈ 25 000
-//! candidates a second on two cores, so all pairs would take about 20 minutes). The pruning
+//! candidates a second on two cores, so all pairs would take about 50 minutes). The pruning
 //! distance is therefore a cheap shape-context distance with *fixed correspondences*, the
 //! **anchored shape context distance** ([`anchored_shape_distance`]):
 //!
@@ -51,9 +62,9 @@
 //!   pose, divided by the number of points;
 //! * the distance is eq. (11) summed over the 900 bins and averaged over the anchors: 0 for
 //!   identical shapes, exactly symmetric, at most about 1. It costs ≈ 0.5 µs a pair on one
-//!   core (one vectorised pass over 900 bins, bound by the divisions): the full matrix of the
-//!   default's 5 760 candidates (`N²/2` pairs, `4 N²` = 133 MB) took 4.4 s on the shared
-//!   2-core box.
+//!   core (one vectorised pass over 900 bins, bound by the divisions): the full matrix of
+//!   5 760 candidates (`N²/2` pairs, `4 N²` = 133 MB) took 4.4 s on the shared 2-core box, and
+//!   the default's 8 640 (299 MB) take about 2.25 times as long.
 //!
 //! The medoids minimise the sum over candidates of the distance to their nearest medoid:
 //! seeded k-medoids++ initialisation ([`BuildParams::seed`]; D-weighted sampling), then
@@ -129,12 +140,12 @@ pub struct TrainingTake {
     pub seed: u64,
 }
 
-/// Everything that defines a built exemplar set. The default renders 5 760 candidates and
-/// keeps 400 (see [`BuildParams::default`]).
+/// Everything that defines a built exemplar set. The default renders 8 640 candidates and
+/// keeps 2 400 (see [`BuildParams::default`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BuildParams {
     /// Number of headings of the subject relative to the camera, evenly spaced over the full
-    /// turn (24: every 15°).
+    /// turn (36: every 10°).
     pub headings: usize,
     /// Camera elevations above the pelvis, degrees (positive looks down).
     pub elevations_deg: Vec<Real>,
@@ -148,7 +159,8 @@ pub struct BuildParams {
     pub include_cmu: bool,
     /// The shared data folder; `None` looks for it as [`shared_dir`] does.
     pub shared_dir: Option<PathBuf>,
-    /// Number of exemplars kept (the paper's 400); all candidates when there are fewer.
+    /// Number of exemplars kept (2 400; the paper kept 400, see the module docs); all
+    /// candidates when there are fewer.
     pub target: usize,
     /// Number of held-out candidates rendered to measure coverage (0: no coverage figures).
     pub holdout: usize,
@@ -157,12 +169,13 @@ pub struct BuildParams {
 }
 
 impl Default for BuildParams {
-    /// 24 headings (every 15°) × elevations 5° and 15° (the built-in rig sees the subject
+    /// 36 headings (every 10°) × elevations 5° and 15° (the built-in rig sees the subject
     /// from 7–11°) × a distance of 5.5 m, 12 poses from each of walk, jog, turn and stop-go
     /// with seeds 101 and 102 and (when the shared folder is there) from each CMU training
-    /// walk: 48 renders a pose, 5 760 candidates (4 608 without CMU), 400 kept, 32 held out
-    /// for coverage. 33 s in release on two cores shared with other builds: ≈ 20 s
-    /// rendering, 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
+    /// walk: 72 renders a pose, 8 640 candidates (6 912 without CMU), 2 400 kept, 32 held
+    /// out for coverage. 36 s in release on two cores, with a peak of 0.5 GB (the distance
+    /// matrix). The earlier default (24 headings, 400 kept) took 33 s: ≈ 20 s rendering,
+    /// 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
     fn default() -> Self {
         let mut motions = Vec::new();
         for motion in [Motion::Walk, Motion::Jog, Motion::Turn, Motion::StopGo] {
@@ -171,14 +184,14 @@ impl Default for BuildParams {
             }
         }
         Self {
-            headings: 24,
+            headings: 36,
             elevations_deg: vec![5.0, 15.0],
             distances_m: vec![5.5],
             frames_per_motion: 12,
             motions,
             include_cmu: true,
             shared_dir: None,
-            target: 400,
+            target: 2400,
             holdout: 32,
             seed: 0x00ec_0f5e,
         }

@@ -88,4 +88,4 @@ pub use resample::{
 pub use rng::FilterRng;
 pub use smooth::{KERNEL_REACH_SIGMAS, smooth_trajectory};
 pub use space::StateSpace;
-pub use weights::{Normalization, effective_sample_size, normalize_log_weights};
+pub use weights::{Normalization, effective_sample_size, normalize_log_weights, tempered_weights};

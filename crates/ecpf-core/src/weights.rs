@@ -1,4 +1,5 @@
-//! Log-weights: normalisation by log-sum-exp, the effective sample size.
+//! Log-weights: normalisation by log-sum-exp, the effective sample size, tempered weights of
+//! candidates.
 
 use crate::math::Real;
 
@@ -97,9 +98,86 @@ pub fn effective_sample_size(weights: &[Real]) -> Real {
     if sum_sq > 0.0 { 1.0 / sum_sq } else { 0.0 }
 }
 
+/// Weights of candidates from their log-likelihoods, tempered: `weights[i] ∝
+/// exp(log_likelihoods[i] / temperature)`, normalised to sum 1, with 0 for a non-finite
+/// log-likelihood. A temperature of 0 (or below, or NaN) puts all the weight on the most
+/// likely candidate, and `+∞` spreads it evenly over the finite ones. Returns the index of
+/// the most likely candidate (the first of equals), `None` when no log-likelihood is finite
+/// (the weights are then all 0). `weights` is resized to the candidates' count.
+pub fn tempered_weights(
+    log_likelihoods: &[Real],
+    temperature: Real,
+    weights: &mut Vec<Real>,
+) -> Option<usize> {
+    weights.clear();
+    weights.resize(log_likelihoods.len(), 0.0);
+    let (best, best_ll) = log_likelihoods
+        .iter()
+        .enumerate()
+        .filter(|(_, ll)| ll.is_finite())
+        .fold(None, |acc: Option<(usize, Real)>, (i, &ll)| match acc {
+            Some((_, b)) if b >= ll => acc,
+            _ => Some((i, ll)),
+        })?;
+    if temperature > 0.0 {
+        let mut log_weights: Vec<Real> = log_likelihoods
+            .iter()
+            .map(|&ll| {
+                if ll.is_finite() {
+                    (ll - best_ll) / temperature
+                } else {
+                    Real::NEG_INFINITY
+                }
+            })
+            .collect();
+        normalize_log_weights(&mut log_weights, weights);
+    } else {
+        weights[best] = 1.0;
+    }
+    Some(best)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tempered_weights_from_the_most_likely_alone_to_even() {
+        let ll = [
+            -3.0,
+            Real::NAN,
+            -1.0,
+            -1.0 - 2.0_f64.ln(),
+            Real::NEG_INFINITY,
+        ];
+        let mut w = Vec::new();
+        // T = 0: the first most likely takes everything.
+        assert_eq!(tempered_weights(&ll, 0.0, &mut w), Some(2));
+        assert_eq!(w, vec![0.0, 0.0, 1.0, 0.0, 0.0]);
+        assert_eq!(tempered_weights(&[-1.0, -1.0], 0.0, &mut w), Some(0));
+        assert_eq!(w, vec![1.0, 0.0]);
+        // T = 1: the likelihoods themselves, normalised (1/e², 1, 1/2 over their sum).
+        assert_eq!(tempered_weights(&ll, 1.0, &mut w), Some(2));
+        let sum = (-2.0_f64).exp() + 1.0 + 0.5;
+        for (got, want) in w
+            .iter()
+            .zip([(-2.0_f64).exp() / sum, 0.0, 1.0 / sum, 0.5 / sum, 0.0])
+        {
+            assert!((got - want).abs() < 1e-12, "{w:?}");
+        }
+        // T = ∞: even over the finite ones.
+        assert_eq!(tempered_weights(&ll, Real::INFINITY, &mut w), Some(2));
+        for (got, want) in w.iter().zip([1.0 / 3.0, 0.0, 1.0 / 3.0, 1.0 / 3.0, 0.0]) {
+            assert!((got - want).abs() < 1e-12, "{w:?}");
+        }
+        // Nothing finite: no candidate.
+        assert_eq!(
+            tempered_weights(&[Real::NAN, Real::INFINITY], 3.0, &mut w),
+            None
+        );
+        assert_eq!(w, vec![0.0, 0.0]);
+        assert_eq!(tempered_weights(&[], 3.0, &mut w), None);
+    }
 
     #[test]
     fn all_minus_infinity_gives_uniform_and_flags_degenerate() {

@@ -191,12 +191,20 @@ pub struct MatchParams {
     /// per-representative normalisation is the mean over the kept exemplars, so its ranking of
     /// them can differ slightly from the exhaustive one restricted to them. On 175 frames of
     /// takes kept apart from the built-in evaluation (walk seeds 2 and 3, jog, turn, stop-go;
-    /// the built-in 400 exemplars) the best match is the exhaustive one's in 171 (32 kept; 172
-    /// with 64, 164 with 16) and always within 15 % of its cost.
+    /// the earlier built-in set of 400 exemplars) the best match was the exhaustive one's in
+    /// 171 (32 kept; 172 with 64, 164 with 16) and always within 15 % of its cost. The
+    /// default, 96, is for the built-in 2 400: keeping 32 of them instead put the nine
+    /// held-apart takes' summed mean error at 1 102 mm against 1 062 mm (shortlist 8).
     pub prefilter: usize,
     /// Number of shapemes in the codebook learned from the exemplar set.
     pub shapemes: usize,
-    /// Number of exemplars kept by the representative-shape-context pruning for full matching.
+    /// Number of exemplars kept by the representative-shape-context pruning for full matching;
+    /// the matches within the estimator's cost tolerance become the tracker's candidates. The
+    /// default, 8, keeps EC-PF near 100 frames/s on two cores. With the built-in 2 400
+    /// exemplars, 16 took the nine held-apart takes' summed mean error from 1 071 to 1 031 mm
+    /// and walk under the drop from 138 to 130 mm, at about 70 instead of 93 frames/s (frame
+    /// decoding excluded): each full match is an eq. (11) cost matrix, a Kuhn–Munkres
+    /// assignment and a spline fit.
     pub shortlist: usize,
     /// Number of representative points of the frame used for pruning.
     pub representatives: usize,
@@ -209,7 +217,7 @@ pub struct MatchParams {
 impl Default for MatchParams {
     fn default() -> Self {
         Self {
-            prefilter: 32,
+            prefilter: 96,
             shapemes: 64,
             shortlist: 8,
             representatives: 16,

@@ -7,11 +7,14 @@
 //! 1. The exemplar estimate `x̂_matched,t` of camera 0 ([`PoseEstimator`]), with the previous
 //!    estimate as the fallback for what joints cannot tell. Once tracking, the estimator
 //!    offers one candidate per match within its cost tolerance (front or back read by
-//!    nearness to the last estimate, see [`PoseEstimator`]), and the one the §4.3 likelihood
-//!    of the frame prefers is taken: the shape-context cost compares 2D outlines, the
-//!    likelihood the whole 3D pose against the frame's edges and silhouette. These few
-//!    evaluations (at most the estimator's shortlist) count in the frame's
-//!    `likelihood_evaluations`.
+//!    nearness to the last estimate, see [`PoseEstimator`]), and the §4.3 likelihood of the
+//!    frame judges them: the shape-context cost compares 2D outlines, the likelihood the whole
+//!    3D pose against the frame's edges and silhouette. `x̂_matched,t` is the candidates' mean
+//!    weighted by their likelihood tempered by [`TrackerConfig::candidate_temperature`]
+//!    (`exp(log L / T)`; 0 takes the most likely one): candidates that fit the frame about
+//!    equally well are averaged, which shrinks the error each exemplar's own depths carry,
+//!    and those that fit clearly worse drop out. These few evaluations (at most the
+//!    estimator's shortlist) count in the frame's `likelihood_evaluations`.
 //! 2. Its confidence from the matching cost ([`match_confidence`]); 0 when the frame has no
 //!    silhouette or no match.
 //! 3. Every particle moves by the [`ConditionalTransition`] built from `x̂_matched,t` and the
@@ -115,6 +118,13 @@ pub struct TrackerConfig {
     /// trails the matches and the likelihood pulls it to the images, which averages out the
     /// matches' frame-to-frame jitter.
     pub joint_trust: Real,
+    /// Temperature `T >= 0` of the likelihood weights `exp(log L / T)` with which EC-PF
+    /// averages the exemplar estimator's candidates into `x̂_matched,t` (see the module docs);
+    /// 0 takes the most likely candidate alone, and a large `T` weighs them equally. The
+    /// log-likelihood of a candidate differs from its neighbours' by a few units where they
+    /// fit alike (its terms are sums over hundreds of pixels), so `T` of a few units averages
+    /// those and leaves out the ones that fit clearly worse.
+    pub candidate_temperature: Real,
     /// The direction of travel that EC-PF's estimator uses to tell front from back and the
     /// likelihood's heading prior compares the facing with.
     pub travel: TravelConfig,
@@ -195,6 +205,7 @@ impl Default for TrackerConfig {
             lost_log_likelihood: -40.0,
             translation_trust: 0.3,
             joint_trust: 0.3,
+            candidate_temperature: 3.0,
             travel: TravelConfig::default(),
         }
     }
@@ -263,6 +274,13 @@ impl TrackerConfig {
                 "a distance > 0 m",
             );
         }
+        if !(self.candidate_temperature.is_finite() && self.candidate_temperature >= 0.0) {
+            return invalid(
+                "candidate_temperature",
+                self.candidate_temperature.to_string(),
+                "a finite temperature >= 0",
+            );
+        }
         for (name, share) in [
             ("translation_trust", self.translation_trust),
             ("joint_trust", self.joint_trust),
@@ -294,7 +312,10 @@ pub struct FrameResult {
     /// Posterior spread of each joint over the particles, mm (RMS distance from the weighted
     /// mean joint).
     pub joint_std_mm: Option<[Real; JOINT_COUNT]>,
-    /// The exemplar estimate of the frame, when there is one.
+    /// The exemplar estimate of the frame, when there is one. For EC-PF with several
+    /// candidates this is the filter's `x̂_matched,t`: its state the likelihood-weighted mean
+    /// of the candidates (see [`TrackerConfig::candidate_temperature`]), its match the most
+    /// likely candidate's.
     pub exemplar: Option<PoseEstimate>,
     /// Its confidence in `[0, 1]`.
     pub confidence: Real,
@@ -485,7 +506,7 @@ impl Tracker {
             && est.candidates().len() > 1
         {
             judged = est.candidates().len();
-            exemplar = self.most_likely(est.candidates()).or(exemplar);
+            exemplar = self.judge_candidates(est.candidates()).or(exemplar);
         }
         let t2 = std::time::Instant::now();
         let mut times = StepTimes {
@@ -633,21 +654,33 @@ impl Tracker {
             .and_then(|d| d.try_normalize(1e-9))
     }
 
-    /// The candidate whose state the frame's likelihood rates highest (`None` when none is
-    /// finite).
-    fn most_likely(&self, candidates: &[PoseEstimate]) -> Option<PoseEstimate> {
+    /// `x̂_matched,t` from the estimator's candidates: their mean weighted by
+    /// `exp((log L − max log L) / T)` with `T` = [`TrackerConfig::candidate_temperature`],
+    /// or the most likely one for `T = 0`. The result carries the most likely candidate's
+    /// match and scale; its joints are those of the mean state. `None` when no candidate's
+    /// likelihood is finite.
+    fn judge_candidates(&self, candidates: &[PoseEstimate]) -> Option<PoseEstimate> {
         use ecpf_core::Likelihood;
         let mut scratch = Default::default();
-        let mut best: Option<(Real, &PoseEstimate)> = None;
-        for c in candidates {
-            let ll = self
-                .likelihood
-                .log_likelihood(&c.state, &self.views[..], &mut scratch);
-            if ll.is_finite() && best.is_none_or(|(b, _)| ll > b) {
-                best = Some((ll, c));
+        let log_likelihoods: Vec<Real> = candidates
+            .iter()
+            .map(|c| {
+                self.likelihood
+                    .log_likelihood(&c.state, &self.views[..], &mut scratch)
+            })
+            .collect();
+        let temperature = self.config.candidate_temperature;
+        let mut weights = Vec::new();
+        let best = ecpf_core::tempered_weights(&log_likelihoods, temperature, &mut weights)?;
+        let mut estimate = candidates[best].clone();
+        if temperature > 0.0 {
+            let states: Vec<BodyState> = candidates.iter().map(|c| c.state).collect();
+            if let Some(mean) = self.model.state_space().weighted_mean(&states, &weights) {
+                estimate.state = mean;
+                estimate.joints_in_world = self.model.forward_kinematics(&mean).joints_in_world;
             }
         }
-        best.map(|(_, c)| c.clone())
+        Some(estimate)
     }
 
     fn joint_spread_mm(&self, mean_joints: &[Pt3; JOINT_COUNT]) -> Option<[Real; JOINT_COUNT]> {
