@@ -353,6 +353,11 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "[tracker.travel]\ndistance_m = 0.0\n",
             "travel.distance_m",
         ),
+        (
+            "joint_prior.toml",
+            "[tracker.likelihood.joint_prior]\nweight = -1.0\n",
+            "joint_prior.weight",
+        ),
         ("syntax.toml", "[tracker\n", "line 1"),
         (
             "dof.toml",

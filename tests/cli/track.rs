@@ -95,6 +95,56 @@ pub fn small_exemplars() -> ExemplarSet {
 }
 
 #[test]
+fn ecpf_learns_its_joint_prior_from_the_exemplar_poses_and_the_baselines_do_not() {
+    let set = small_exemplars();
+    let info = synth::builtin("walk", 1).unwrap().info().clone();
+    let poses: Vec<_> = set.exemplars().iter().map(|e| e.pose).collect();
+    let tracker = |filter, weight| {
+        let mut config = TrackerConfig {
+            filter,
+            ..TrackerConfig::default()
+        };
+        config.likelihood.joint_prior.weight = weight;
+        let matcher = ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap();
+        let model = BodyModel::new(info.body).unwrap();
+        Tracker::new(config, model, vec![info.cameras[0].clone()], Some(matcher)).unwrap()
+    };
+    let default_weight = TrackerConfig::default().likelihood.joint_prior.weight;
+    assert!(default_weight > 0.0);
+    let ecpf = tracker(FilterKind::Ecpf, default_weight);
+    let learned = ecpf
+        .likelihood()
+        .joint_prior()
+        .expect("EC-PF learns the prior");
+    let floor = TrackerConfig::default().likelihood.joint_prior.floor_rad;
+    assert_eq!(
+        learned,
+        &ecpf_core::JointAnglePrior::fit(&poses, floor).unwrap()
+    );
+    // The exemplar poses are what the prior finds typical: d² about its dimension on average.
+    let mean_d2 = poses
+        .iter()
+        .map(|p| learned.mahalanobis_squared(p))
+        .sum::<Real>()
+        / poses.len() as Real;
+    assert!(mean_d2 < ecpf_core::JOINT_ANGLE_DIM as Real, "{mean_d2}");
+    for filter in [FilterKind::Pf, FilterKind::Apf] {
+        assert!(
+            tracker(filter, default_weight)
+                .likelihood()
+                .joint_prior()
+                .is_none()
+        );
+    }
+    assert!(
+        tracker(FilterKind::Ecpf, 0.0)
+            .likelihood()
+            .joint_prior()
+            .is_none()
+    );
+}
+
+#[test]
 fn ecpf_beats_the_classic_pf_on_a_short_walk() {
     let set = small_exemplars();
     let mut take = synth::builtin("walk", 1).unwrap();
@@ -271,8 +321,9 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// the classic PF under the same drop, both from the take's initial pose, with the small
 /// training exemplar set above (seed 101, never an evaluation seed).
 ///
-/// Measured here (walk seed 1, 500 particles): EC-PF 187 mm mean and PF 927 mm over frames
-/// 1..200 with the drop (EC-PF 196 mm before the likelihood-weighted mean of the candidates,
+/// Measured here (walk seed 1, 500 particles): EC-PF 185 mm mean and PF 927 mm over frames
+/// 1..200 with the drop (EC-PF 187 mm before the joint-angle prior, learned here from the
+/// small set's 192 poses of one walk; 196 mm before the likelihood-weighted mean of the candidates,
 /// 235 mm before the heading prior and `joint_trust`, 277 mm
 /// before the direction of travel, the exemplar's lean and the depth prior; 289 mm before the
 /// floor cues, the mirror reading and the likelihood's choice among exemplar candidates; the
@@ -282,7 +333,7 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// 80 mm, which EC-PF does not reach yet (README, Status). The PF must stay at least 2× worse,
 /// the target ratio (measured 5.0×). Smoothed offline (σ 0.1 s, across the gap by
 /// time), EC-PF's trajectory must be at least 5 % better than the filter's own (measured
-/// 172 mm, 8 % better; the PF's 925 mm).
+/// 164 mm, 11 % better; the PF's 925 mm).
 #[test]
 fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     let set = small_exemplars();

@@ -453,3 +453,74 @@ fn the_heading_prior_turns_the_body_to_face_its_travel() {
     let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
     assert!(err.to_string().contains("heading.sigma_rad"), "{err}");
 }
+
+#[test]
+fn the_joint_prior_penalises_poses_unlike_the_learned_ones() {
+    use ecpf_core::{JointAnglePrior, dof};
+    let model = BodyModel::default();
+    let camera = room_camera();
+    let joint_prior = ecpf_vision::JointPriorParams {
+        weight: 2.0,
+        ..Default::default()
+    };
+    assert_eq!(LikelihoodParams::default().joint_prior.weight, 0.0);
+    let (state, views) = standing_in_room();
+    // Learned poses: the hips swing in opposition, the rest stays as it stands.
+    let poses: Vec<BodyState> = (0..24)
+        .map(|k| {
+            let swing = 0.5 * (k as Real / 24.0 * std::f64::consts::TAU).sin();
+            let mut s = state;
+            s[dof::L_HIP_FLEX] = swing;
+            s[dof::R_HIP_FLEX] = -swing;
+            s
+        })
+        .collect();
+    let prior = JointAnglePrior::fit(&poses, joint_prior.floor_rad).unwrap();
+    let mut with = room_likelihood(LikelihoodParams {
+        joint_prior,
+        ..params()
+    });
+    // Without a learned Gaussian, no term, whatever the weight.
+    let mut together = state;
+    together[dof::L_HIP_FLEX] = 0.4;
+    together[dof::R_HIP_FLEX] = 0.4;
+    assert!(with.joint_prior().is_none());
+    assert_eq!(with.terms(&together, &views).joint, 0.0);
+    with.set_joint_prior(Some(prior.clone()));
+    // The learned stance costs weight · ½ d², and breaking the coupling costs far more than
+    // keeping it at the same angles; the body's place and heading do not count.
+    let mut opposed = state;
+    opposed[dof::L_HIP_FLEX] = 0.4;
+    opposed[dof::R_HIP_FLEX] = -0.4;
+    opposed[dof::ROOT_X] += 0.3;
+    opposed[dof::ROOT_YAW] = 1.0;
+    for s in [state, opposed, together] {
+        let t = with.terms(&s, &views);
+        let expected = joint_prior.penalty(prior.mahalanobis_squared(&s));
+        assert!((t.joint - expected).abs() < 1e-9, "{t:?}");
+        assert!((expected - 2.0 * 0.5 * prior.mahalanobis_squared(&s)).abs() < 1e-12);
+        let body = t.ground + t.stance + t.posture + t.heading + t.joint;
+        assert!((with.body_penalty(&s) - body).abs() < 1e-12);
+    }
+    let kept = with.terms(&opposed, &views).joint;
+    let broken = with.terms(&together, &views).joint;
+    assert!(broken > 5.0 * kept, "{broken} against {kept}");
+    // It lowers the log-likelihood by exactly its penalty.
+    let image = room_likelihood(params());
+    let drop = image.log_likelihood(&together, &views, &mut Default::default())
+        - with.log_likelihood(&together, &views, &mut Default::default());
+    assert!((drop - broken).abs() < 1e-9, "{drop} against {broken}");
+    // A weight of 0 turns it off with the Gaussian set.
+    let mut off = room_likelihood(params());
+    off.set_joint_prior(Some(prior));
+    assert_eq!(off.terms(&together, &views).joint, 0.0);
+    let bad = LikelihoodParams {
+        joint_prior: ecpf_vision::JointPriorParams {
+            floor_rad: Real::NAN,
+            ..joint_prior
+        },
+        ..params()
+    };
+    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
+    assert!(err.to_string().contains("joint_prior.floor_rad"), "{err}");
+}

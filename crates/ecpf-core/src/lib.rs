@@ -14,6 +14,8 @@
 //!   exemplar pose and blended towards the smooth model when the match is unreliable.
 //! - [`lift`]: Taylor's (2000) lifting of 2D joints to 3D with relative-depth labels, and
 //!   [`BodyModel::inverse_kinematics`] from 3D joints back to the state.
+//! - [`JointAnglePrior`]: a Gaussian over the pelvis's lean and the joint angles, learned from
+//!   example poses.
 //! - Log-weight normalisation, N_eff, four [`ResamplingScheme`]s, angle-aware means.
 //! - [`smooth_trajectory`]: offline, zero-phase smoothing of an estimated trajectory in time.
 //!
@@ -62,6 +64,7 @@ mod error;
 mod filter;
 pub mod lift;
 mod math;
+mod prior;
 mod resample;
 pub mod rng;
 mod smooth;
@@ -82,6 +85,7 @@ pub use filter::{
     StepReport, evaluate_log_likelihoods, gaussian_cloud, propose_all,
 };
 pub use math::{Iso3, PI, Pt2, Pt3, Real, Rot3, StateVector, Vec2, Vec3, wrap_angle};
+pub use prior::{FIRST_PRIOR_DOF, JOINT_ANGLE_DIM, JointAnglePrior};
 pub use resample::{
     Resampler, ResamplingScheme, multinomial_into, residual_into, stratified_into, systematic_into,
 };

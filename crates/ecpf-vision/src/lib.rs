@@ -29,8 +29,8 @@ pub use exemplar::{
     MAX_EXEMPLAR_POINTS,
 };
 pub use likelihood::{
-    GroundParams, HeadingParams, ImageLikelihood, LikelihoodParams, LikelihoodScratch,
-    LikelihoodTerms, PostureParams, ViewObservation,
+    GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
+    LikelihoodScratch, LikelihoodTerms, PostureParams, ViewObservation,
 };
 pub use points::EdgePoint;
 pub use pose::{

@@ -15,8 +15,9 @@
 //! segment with a contour end or corner at or behind the camera plane counts all its samples
 //! as misses.
 //!
-//! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered]) [− ground]` (eq. 16 with a
-//! temperature); the APF anneals it further with its own β.
+//! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered]) [− body priors]` (eq. 16 with a
+//! temperature; the body priors are the optional terms below); the APF anneals it further
+//! with its own β.
 //!
 //! # Floor contact
 //!
@@ -78,9 +79,31 @@
 //! tracker's settings for one who does. On the nine held-apart takes it took the sum of
 //! EC-PF's mean errors from 1 385 / 1 393 to 1 325 / 1 342 mm (particle seeds 0 / 1); σ
 //! 0.2 rad gave 1 323, 0.5 rad 1 380. Counted once, not per camera.
+//!
+//! # Natural joint angles
+//!
+//! What one view leaves loose is each limb's depth, and the image terms cannot tell the
+//! readings apart: on `walk` (scale 40), climbing the likelihood from EC-PF's estimates (134 mm
+//! from the truth) and from the truth ends 0.6 and 1.3 above the truth's log-likelihood, 131
+//! and 28 mm from it, so two poses 100 mm apart fit the frame within one unit. The poses the
+//! readings drift to are ones people rarely take, though: a thigh swung out to the side, the
+//! legs not in opposition, the trunk leant towards the camera. Optionally ([`JointPriorParams`]), a Gaussian over the pelvis's lean
+//! and the 19 joint angles ([`ecpf_core::JointAnglePrior`], given with
+//! [`ImageLikelihood::set_joint_prior`]) joins the weight: `joint = weight · ½ d²`, with `d²` the
+//! pose's squared Mahalanobis distance from the Gaussian's mean; [`JointPriorParams::floor_rad`]
+//! widens every angle's spread so that poses outside the training set stay reachable. The
+//! tracker learns it from the exemplar set's poses ([`crate::Tracker::new`]), for EC-PF only. It
+//! assumes motion like the training set's (walking, running, turning, stopping); turn it off
+//! for other motion. On the nine held-apart takes it took the sum of EC-PF's mean errors from
+//! 1 071 / 1 080 to 1 054 / 1 040 mm (particle seeds 0 / 1), and `walk` from 134 to 124 mm (92
+//! to 81 mm with the pelvises aligned); the running take `jog 1` lost 5–20 mm of it. With the
+//! joint angles alone (no lean) the sums were 1 043 / 1 046; a floor of 0.1 rad gave 1 077
+//! (seed 0) and 0.05 rad 146 mm on `walk`, a weight of 0.3 (floor 0.1) 1 057 / 1 058. Counted
+//! once, not per camera.
 
 use ecpf_core::{
-    BodyModel, BodyState, Camera, Joint, Likelihood, Pt2, Pt3, Real, Segment, Vec3, dof,
+    BodyModel, BodyState, Camera, Joint, JointAnglePrior, Likelihood, Pt2, Pt3, Real, Segment,
+    Vec3, dof,
 };
 use image::GrayImage;
 
@@ -112,6 +135,38 @@ pub struct LikelihoodParams {
     pub posture: PostureParams,
     /// The prior that the body faces its travel (off by default, as in the paper).
     pub heading: HeadingParams,
+    /// The prior on the joint angles learned from example poses (off by default, as in the
+    /// paper).
+    pub joint_prior: JointPriorParams,
+}
+
+/// The joint-angle prior of the likelihood (see the module docs): its weight and the spread
+/// added to the learned covariance. The Gaussian itself is learned from poses and given with
+/// [`ImageLikelihood::set_joint_prior`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct JointPriorParams {
+    /// Weight of the term (0 turns it off).
+    pub weight: Real,
+    /// Spread added to every joint angle's learned spread, rad
+    /// ([`ecpf_core::JointAnglePrior::fit`]'s `floor_rad`).
+    pub floor_rad: Real,
+}
+
+impl Default for JointPriorParams {
+    fn default() -> Self {
+        Self {
+            weight: 0.0,
+            floor_rad: 0.2,
+        }
+    }
+}
+
+impl JointPriorParams {
+    /// The penalty `weight · ½ d²` of a pose at squared Mahalanobis distance `d²`.
+    pub fn penalty(&self, mahalanobis_squared: Real) -> Real {
+        self.weight * 0.5 * mahalanobis_squared
+    }
 }
 
 /// The facing-the-travel prior of the likelihood (see the module docs).
@@ -229,6 +284,7 @@ impl Default for LikelihoodParams {
             ground: GroundParams::default(),
             posture: PostureParams::default(),
             heading: HeadingParams::default(),
+            joint_prior: JointPriorParams::default(),
         }
     }
 }
@@ -257,6 +313,7 @@ impl LikelihoodParams {
             ("ground.weight", self.ground.weight),
             ("posture.weight", self.posture.weight),
             ("heading.weight", self.heading.weight),
+            ("joint_prior.weight", self.joint_prior.weight),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -276,6 +333,7 @@ impl LikelihoodParams {
                 self.posture.upper_arm_sigma_rad,
             ),
             ("heading.sigma_rad", self.heading.sigma_rad),
+            ("joint_prior.floor_rad", self.joint_prior.floor_rad),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(VisionError::InvalidParameter {
@@ -392,12 +450,15 @@ pub struct LikelihoodTerms {
     /// The facing-the-travel penalty, weighted (0 when [`HeadingParams::weight`] is 0 or no
     /// travel is set).
     pub heading: Real,
+    /// The joint-angle penalty, weighted (0 when [`JointPriorParams::weight`] is 0 or no
+    /// prior is set).
+    pub joint: Real,
 }
 
 impl LikelihoodTerms {
     /// The body terms (floor, stance, arms, heading) summed, already weighted.
     fn body_sum(&self) -> Real {
-        self.ground + self.stance + self.posture + self.heading
+        self.ground + self.stance + self.posture + self.heading + self.joint
     }
 }
 
@@ -415,6 +476,8 @@ pub struct ImageLikelihood {
     standing_leg_m: Real,
     /// The unit direction of the body's travel on the floor this frame (the heading prior's).
     travel_on_ground: Option<ecpf_core::Vec2>,
+    /// The learned joint-angle Gaussian (the joint prior's).
+    joint_prior: Option<JointAnglePrior>,
 }
 
 /// A projected cylinder in one camera, for the uncovered-foreground test: a 2D capsule, px.
@@ -495,6 +558,7 @@ impl ImageLikelihood {
             cameras,
             params,
             travel_on_ground: None,
+            joint_prior: None,
         })
     }
 
@@ -521,6 +585,17 @@ impl ImageLikelihood {
         self.travel_on_ground = travel
             .filter(|t| t.iter().all(|v| v.is_finite()))
             .and_then(|t| t.try_normalize(1e-9));
+    }
+
+    /// Sets the joint-angle Gaussian that the joint prior measures poses against
+    /// ([`JointPriorParams`]); `None` (the default) leaves the prior out.
+    pub fn set_joint_prior(&mut self, prior: Option<JointAnglePrior>) {
+        self.joint_prior = prior;
+    }
+
+    /// The joint-angle Gaussian set by [`ImageLikelihood::set_joint_prior`].
+    pub fn joint_prior(&self) -> Option<&JointAnglePrior> {
+        self.joint_prior.as_ref()
     }
 
     /// The direction of travel set by [`ImageLikelihood::set_travel_on_ground`].
@@ -576,6 +651,12 @@ impl ImageLikelihood {
                 .params
                 .heading
                 .penalty(ecpf_core::facing_on_ground(state), travel);
+        }
+        if let (true, Some(prior)) = (self.params.joint_prior.weight > 0.0, &self.joint_prior) {
+            terms.joint = self
+                .params
+                .joint_prior
+                .penalty(prior.mahalanobis_squared(state));
         }
         if self.params.posture.weight > 0.0 {
             for arm in [Segment::LUpperArm, Segment::RUpperArm] {

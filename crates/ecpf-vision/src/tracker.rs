@@ -21,7 +21,9 @@
 //!    last estimates, with the share [`TrackerConfig::joint_trust`] of the exemplar's move of
 //!    the joint angles and [`TrackerConfig::translation_trust`] of its root move along camera
 //!    0's line of sight, and is weighted by the §4.3 [`ImageLikelihood`] over the cameras used,
-//!    whose heading prior is given the direction of travel of the last estimates.
+//!    whose heading prior is given the direction of travel of the last estimates and whose
+//!    joint-angle prior ([`crate::JointPriorParams`]) is learned from the exemplar set's poses
+//!    when the tracker is built.
 //! 4. The weighted mean is the estimate; resampling when `N_eff < N_T`.
 //!
 //! # Losing and finding the track
@@ -35,8 +37,8 @@
 
 use ecpf_core::{
     AnnealedParticleFilter, AnnealingConfig, BlendConfig, BodyModel, BodyState, Camera,
-    ConditionalTransition, FilterConfig, JOINT_COUNT, ParticleFilter, ParticleSet, Pt3, RandomWalk,
-    Real, STATE_DIM, StateVector, Vec2, dof, match_confidence,
+    ConditionalTransition, FilterConfig, JOINT_COUNT, JointAnglePrior, ParticleFilter, ParticleSet,
+    Pt3, RandomWalk, Real, STATE_DIM, StateVector, Vec2, dof, match_confidence,
 };
 use image::GrayImage;
 
@@ -44,7 +46,8 @@ use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
 use crate::likelihood::{
-    GroundParams, HeadingParams, ImageLikelihood, LikelihoodParams, PostureParams, ViewObservation,
+    GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
+    PostureParams, ViewObservation,
 };
 use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
 
@@ -193,6 +196,10 @@ impl Default for TrackerConfig {
                 heading: HeadingParams {
                     weight: 1.0,
                     ..HeadingParams::default()
+                },
+                joint_prior: JointPriorParams {
+                    weight: 1.0,
+                    ..JointPriorParams::default()
                 },
                 ..LikelihoodParams::default()
             },
@@ -379,7 +386,9 @@ impl std::fmt::Debug for Tracker {
 impl Tracker {
     /// A tracker for a subject of `model`'s shape seen by `cameras` (camera 0 first: it is the
     /// one the exemplar estimate uses). `exemplars` is required for EC-PF and for automatic
-    /// initialisation; the baselines may run without it when initialised explicitly.
+    /// initialisation; the baselines may run without it when initialised explicitly. For EC-PF
+    /// with a joint-prior weight above 0, the likelihood's joint-angle Gaussian is fitted to the
+    /// exemplars' poses ([`ecpf_core::JointAnglePrior::fit`]).
     pub fn new(
         config: TrackerConfig,
         model: BodyModel,
@@ -392,7 +401,18 @@ impl Tracker {
                 what: "exemplar set (EC-PF needs one)",
             });
         }
-        let likelihood = ImageLikelihood::new(model.clone(), cameras, config.likelihood)?;
+        let mut likelihood = ImageLikelihood::new(model.clone(), cameras, config.likelihood)?;
+        // The joint-angle prior is learned from the exemplar set's poses, EC-PF's training
+        // data; the baselines have none and keep the likelihood without it.
+        let learns_prior =
+            config.filter == FilterKind::Ecpf && config.likelihood.joint_prior.weight > 0.0;
+        if let (true, Some(m)) = (learns_prior, &exemplars) {
+            let poses: Vec<BodyState> = m.set().exemplars().iter().map(|e| e.pose).collect();
+            likelihood.set_joint_prior(Some(JointAnglePrior::fit(
+                &poses,
+                config.likelihood.joint_prior.floor_rad,
+            )?));
+        }
         let estimator = exemplars.map(|m| PoseEstimator::new(m, model.clone(), config.features));
         Ok(Self {
             config,
@@ -422,6 +442,12 @@ impl Tracker {
     /// The cameras.
     pub fn cameras(&self) -> &[Camera] {
         self.likelihood.cameras()
+    }
+
+    /// The likelihood the particles are weighted by, with its learned joint-angle prior (for
+    /// scoring poses outside the filter).
+    pub fn likelihood(&self) -> &ImageLikelihood {
+        &self.likelihood
     }
 
     /// The particles, once initialised.
