@@ -321,19 +321,21 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// the classic PF under the same drop, both from the take's initial pose, with the small
 /// training exemplar set above (seed 101, never an evaluation seed).
 ///
-/// Measured here (walk seed 1, 500 particles): EC-PF 185 mm mean and PF 927 mm over frames
-/// 1..200 with the drop (EC-PF 187 mm before the joint-angle prior, learned here from the
+/// Measured here (walk seed 1, 500 particles): EC-PF 131 mm mean and PF 927 mm over frames
+/// 1..200 with the drop (EC-PF 185 mm before the mirror readings and the exemplar's depths
+/// were carried into the frame upright and the floor cue took the exemplar's stance foot;
+/// 187 mm before the joint-angle prior, learned here from the
 /// small set's 192 poses of one walk; 196 mm before the likelihood-weighted mean of the candidates,
 /// 235 mm before the heading prior and `joint_trust`, 277 mm
 /// before the direction of travel, the exemplar's lean and the depth prior; 289 mm before the
 /// floor cues, the mirror reading and the likelihood's choice among exemplar candidates; the
 /// PF's figure moves with every change to the shared likelihood: 663 mm before the stance and
-/// arm priors, 844 mm before the floor-contact prior). The bound on EC-PF, 225 mm, the
+/// arm priors, 844 mm before the floor-contact prior). The bound on EC-PF, 160 mm, the
 /// measured figure plus about 20 %, is a guard against regressions, far above the paper's
 /// 80 mm, which EC-PF does not reach yet (README, Status). The PF must stay at least 2× worse,
-/// the target ratio (measured 5.0×). Smoothed offline (σ 0.1 s, across the gap by
+/// the target ratio (measured 7.1×). Smoothed offline (σ 0.1 s, across the gap by
 /// time), EC-PF's trajectory must be at least 5 % better than the filter's own (measured
-/// 164 mm, 11 % better; the PF's 925 mm).
+/// 113 mm, 14 % better; the PF's 925 mm).
 #[test]
 fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     let set = small_exemplars();
@@ -386,7 +388,7 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
         smoothed_means.push(smoothed);
     }
     assert!(
-        means[0] < 225.0,
+        means[0] < 160.0,
         "EC-PF {:.0} mm through the drop",
         means[0]
     );

@@ -232,7 +232,7 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
         "per-frame estimate: mean {mean:.0} mm over {} held-apart poses",
         errors.len()
     );
-    // Measured: 108 mm (47–188 mm per pose), and 79 mm (47–97 mm) with the truth as the
+    // Measured: 110 mm (108 before the upright mirror readings), and 78 mm with the truth as the
     // prior, which keeps every heading within 15°. What remains is mostly the exemplar grid
     // (30° of heading, 1/12 of a cycle) and, without a prior, a stride read with the legs
     // swapped (pose 1). A wrong exemplar (mirrored heading, swapped legs) or scale costs
@@ -423,4 +423,110 @@ fn an_exemplar_seen_from_another_camera_transfers_the_heading() {
     let e = model.joint_error_mm(&est.state, &pose_b);
     eprintln!("rotated camera: yaw error {yaw_error:.1} deg, joint error {e:.0} mm");
     assert!(yaw_error.abs() < 5.0 && e < 80.0);
+}
+
+/// Renders `state` seen by `camera` as the estimator takes frames: gray and the mask.
+fn render_frame(
+    camera: &Camera,
+    model: &BodyModel,
+    state: &BodyState,
+) -> (image::GrayImage, image::GrayImage) {
+    let raster = Rasterizer::new(camera.clone());
+    let (w, h) = (camera.width_px(), camera.height_px());
+    let mut buffers = RenderBuffers::new(w, h);
+    raster.render_body_into(model, state, &mut buffers).unwrap();
+    let mut rgb = RgbImage::new(w, h);
+    raster
+        .shade_into(
+            &buffers,
+            &RgbImage::from_pixel(w, h, Rgb([128, 128, 128])),
+            &DEFAULT_SEGMENT_COLORS,
+            &mut rgb,
+        )
+        .unwrap();
+    (image::DynamicImage::ImageRgb8(rgb).to_luma8(), buffers.mask)
+}
+
+#[test]
+fn a_match_seen_from_higher_up_and_its_mirror_stand_as_upright_as_the_truth() {
+    // The exemplar is seen from 15° above its pelvis (the default set's higher elevation), the
+    // frame from 5°: an upright leg's ankle lies 0.8 m · (sin 15° − sin 5°) ≈ 14 cm deeper
+    // below the pelvis in the one camera than in the other, so depth offsets taken from the
+    // exemplar's camera tilt the legs (measured before: ankles 138 mm off, posture 53 mm). The
+    // frame shows the exemplar's pose itself, then its mirror image (the pose reflected through
+    // the vertical plane facing the camera with its sides renamed: for these gait poses, half a
+    // cycle on and turned round), which the estimator reads as the mirror of the match.
+    let model = BodyModel::default();
+    let k = Intrinsics {
+        fx: 760.0,
+        fy: 760.0,
+        cx: 322.0,
+        cy: 242.0,
+    };
+    let at_elevation = |name: &str, deg: Real| {
+        let height = 0.9 + 5.5 * deg.to_radians().tan();
+        Camera::look_at(
+            name,
+            644,
+            484,
+            k,
+            Pt3::new(0.0, -5.5, height),
+            Pt3::new(0.0, 0.0, 0.9),
+        )
+        .unwrap()
+    };
+    let (high, low) = (at_elevation("high", 15.0), at_elevation("low", 5.0));
+    let features = FeatureParams::default();
+    // Facing the camera (yaw π faces −y), and its mirror image facing away.
+    let pose = gait_pose(0.3, std::f64::consts::PI, 0.0, 0.0);
+    let mirror = gait_pose(0.8, 0.0, 0.0, 0.0);
+    let e = render_exemplar(
+        &Rasterizer::new(high),
+        &model,
+        &pose,
+        &features,
+        "high".into(),
+    )
+    .unwrap()
+    .unwrap();
+    let set = ExemplarSet::new(features.shape_context, vec![e]).unwrap();
+    let mut estimator = PoseEstimator::new(
+        ExemplarMatcher::new(set, MatchParams::default()).unwrap(),
+        model.clone(),
+        features,
+    );
+    let r = low.camera_from_world().rotation;
+    // Depth of each ankle below the pelvis in the low camera, m.
+    let ankle_depths = |s: &BodyState| {
+        let j = model.forward_kinematics(s).joints_in_world;
+        [ecpf_core::Joint::LAnkle, ecpf_core::Joint::RAnkle].map(|a| (r * (j[a.index()] - j[0])).z)
+    };
+    for (truth, mirrored) in [(pose, false), (mirror, true)] {
+        let (gray, mask) = render_frame(&low, &model, &truth);
+        let prior = PosePrior::from(truth);
+        let est = estimator
+            .estimate(&gray, Some(&mask), &low, &truth, Some(&prior))
+            .unwrap()
+            .unwrap();
+        // The posture: the pelvis's distance comes from the floor cue, whose error (a few
+        // centimetres per pixel of transferred ankle) is not at stake here.
+        let e = ecpf_core::root_aligned_joint_error_mm(
+            &model.forward_kinematics(&est.state).joints_in_world,
+            &model.forward_kinematics(&truth).joints_in_world,
+        );
+        let (got, want) = (ankle_depths(&est.state), ankle_depths(&truth));
+        let depth_error_mm = 1000.0 * ((got[0] - want[0]).abs() + (got[1] - want[1]).abs()) / 2.0;
+        eprintln!(
+            "mirrored {}: posture error {e:.0} mm, ankle depth error {depth_error_mm:.0} mm \
+             ({got:.3?} against {want:.3?} m)",
+            est.mirrored
+        );
+        assert_eq!(est.mirrored, mirrored);
+        // Measured: posture 25 and 30 mm, ankles 32 and 53 mm off in depth.
+        assert!(e < 60.0, "posture error {e:.0} mm");
+        assert!(
+            depth_error_mm < 70.0,
+            "ankle depth error {depth_error_mm:.0} mm"
+        );
+    }
 }

@@ -35,8 +35,8 @@ pub use likelihood::{
 pub use points::EdgePoint;
 pub use pose::{
     DEFAULT_PRIOR_COST_TOLERANCE, EXEMPLAR_BONE_DEPTH_SIGMA_M, GROUND_AGREEMENT, PoseEstimate,
-    PoseEstimator, PosePrior, SCALE_AGREEMENT, TRANSFER_SIGMA_PX, TRAVEL_MARGIN, render_exemplar,
-    root_aligned_distance,
+    PoseEstimator, PosePrior, SCALE_AGREEMENT, STANCE_HEIGHT_M, TRANSFER_SIGMA_PX, TRAVEL_MARGIN,
+    render_exemplar, root_aligned_distance,
 };
 pub use raster::{
     ContourLines, Cylinder, DEFAULT_SEGMENT_COLORS, NO_SEGMENT, Rasterizer, RayTable,

@@ -11,9 +11,9 @@
 //!   times the exemplar's pixels per metre, divided by the frame camera's focal length (the
 //!   silhouette-size check);
 //! - `s_ground` from the floor, when the camera is calibrated to the format's ground plane
-//!   `z = 0`: each ankle's viewing ray meets the floor at the ankle's standing height at or
-//!   beyond the ankle, the nearer of the two is the foot on the floor, and the pelvis lies
-//!   behind it by the exemplar pose's own pelvis-to-ankle depth offset;
+//!   `z = 0`: the ankle of the foot on the floor (the matched exemplar pose's lower ankle, both
+//!   in double support) is where its viewing ray meets the ankle's standing height, and the
+//!   pelvis lies nearer or deeper by the exemplar pose's own pelvis-to-ankle depth offset;
 //! - `s_perp` from the perpendicular torso/shoulder and torso/hip bones (§4.2.2).
 //!
 //! `s_ground` is used when it exists and agrees with `s_shape` within [`GROUND_AGREEMENT`]:
@@ -36,11 +36,15 @@
 //! decides for foreshortened bones, the exemplar for bones in the image plane. On the
 //! held-apart takes this took the sum of mean errors over nine takes from 1 632 to 1 496 mm.
 //!
-//! The pelvis orientation for IK is the exemplar's: its lean from the vertical as in the
-//! exemplar's world (both worlds have z up), turned about the vertical to keep its heading
-//! relative to the viewing ray. Carrying the whole orientation relative to the ray would lean
-//! the body by the difference of the two cameras' elevations; on walk that doubled the
-//! torso's mean lean (17° against the truth's 8.5°).
+//! The exemplar's pose is carried into the frame whole ([`exemplar_into_frame`]): its lean
+//! from the vertical as in the exemplar's world (both worlds have z up), turned about the
+//! vertical to keep its heading relative to the viewing ray. The pelvis orientation for IK is
+//! that of the carried pose, and so are the depth offsets fused with Taylor's and their labels,
+//! seen from the frame's camera. Carrying the pose relative to the ray instead would lean the
+//! body by the difference of the two cameras' elevations: on walk that doubled the torso's
+//! mean lean (17° against the truth's 8.5°) when the pelvis was carried so, and the depth
+//! offsets taken from the exemplar's camera (mostly 15° above the pelvis, against walk's 9°)
+//! put the pelvis 7 cm too near.
 //!
 //! # Front or back
 //!
@@ -49,8 +53,11 @@
 //! of one seen from the back with the right leg forward, and the matching cost separates the
 //! two by a few per cent at most. So when there is a prior (tracking), every match within the
 //! cost tolerance is lifted twice, as matched and as its
-//! [`mirror_interpretation`](ecpf_core::lift::mirror_interpretation) (sides renamed, depth
-//! orders flipped, the pelvis reflected), and the reading nearer the prior is kept: the body
+//! [`mirror_interpretation`](ecpf_core::lift::mirror_interpretation) (sides renamed, the
+//! exemplar's pose and pelvis reflected through the vertical plane facing the camera, so that
+//! the reflected body stands as upright as the exemplar's whatever the camera's elevation;
+//! with the depths negated instead, the mirrored readings of walk, two thirds of those kept,
+//! had their ankles 300 mm too near the camera), and the reading nearer the prior is kept: the body
 //! cannot turn round between two frames, so the prior carries the heading the track started
 //! with. These readings are the [`PoseEstimator::candidates`]; the estimate is the one nearest
 //! the prior, and the tracker instead takes the one its image likelihood prefers. Without a
@@ -91,59 +98,128 @@ pub const SCALE_AGREEMENT: Real = 1.25;
 /// replaces the latter.
 pub const GROUND_AGREEMENT: Real = 1.2;
 
-/// The scale from the floor. Every ankle is at or above `ankle_height_m` over the world's
-/// ground plane (the format's z = 0), and a camera above the feet sees a raised point on a
-/// descending ray nearer than where the ray meets that height; so each transferred ankle's
-/// ray, cut at that height, bounds the ankle's depth from above, and the pelvis is deeper than
-/// the ankle by the exemplar's own pelvis-to-ankle depth offset. The nearer of the two
-/// bounds is the foot on the floor. (The lower ankle in the image is not always that foot: a
-/// swinging foot passing nearer the camera images lower.) `None` when neither ray descends to
-/// the floor in front of the camera.
+/// Height over which an ankle of the matched exemplar's pose, above its lower ankle, counts
+/// for less as the foot on the floor in the ground-plane scale (see the module docs), m: its
+/// weight falls by a factor `e` per this much.
+pub const STANCE_HEIGHT_M: Real = 0.03;
+
+/// The scale from the floor. A foot on the floor has its ankle at `ankle_height_m` over the
+/// world's ground plane (the format's z = 0), so the transferred ankle's viewing ray, cut at
+/// that height, gives the ankle's depth, and the pelvis is nearer or deeper than the ankle by
+/// the exemplar's own pelvis-to-ankle depth offset. Which foot is on the floor is the matched
+/// exemplar pose's: each ankle's estimate is weighted by `exp(−h / STANCE_HEIGHT_M)`, `h` its
+/// height in `ankle_height_above_lower_m` over the pose's lower ankle, so both count in double
+/// support. (Taking the nearer of the two, since the ray of a raised foot meets the floor
+/// height beyond it, favours whichever estimate errs nearer: on walk it put the pelvis 7 cm
+/// nearer the camera than the truth on average.) `None` when neither ray descends to the
+/// floor in front of the camera.
 fn ground_scale(
     joints_px: &[Pt2; JOINT_COUNT],
     relative_depth_m: &[Real; JOINT_COUNT],
+    ankle_height_above_lower_m: [Real; 2],
     camera: &Camera,
     ankle_height_m: Real,
 ) -> Option<Real> {
     use ecpf_core::Joint;
     let center = camera.center_in_world();
-    let pelvis_z = [Joint::LAnkle, Joint::RAnkle]
+    let (sum, weight) = [Joint::LAnkle, Joint::RAnkle]
         .into_iter()
-        .filter_map(|ankle| {
+        .zip(ankle_height_above_lower_m)
+        .filter_map(|(ankle, above)| {
             let ray = camera.ray_in_world(&joints_px[ankle.index()]);
             if ray.z >= -1e-6 {
                 return None;
             }
             let t = (ankle_height_m - center.z) / ray.z;
             let ankle_z = camera.to_camera(&(center + ray * t)).z;
-            (t > 0.0 && ankle_z > 0.0).then(|| ankle_z - relative_depth_m[ankle.index()])
+            let w = (-above.max(0.0) / STANCE_HEIGHT_M).exp();
+            (t > 0.0 && ankle_z > 0.0 && w > 0.0)
+                .then(|| (ankle_z - relative_depth_m[ankle.index()], w))
         })
-        .reduce(Real::min)?;
-    (pelvis_z > 0.0).then(|| 1.0 / pelvis_z)
+        .fold((0.0, 0.0), |(s, w), (z, wz)| (s + z * wz, w + wz));
+    let pelvis_z = sum / weight;
+    (weight > 0.0 && pelvis_z > 0.0).then(|| 1.0 / pelvis_z)
 }
 
-/// Depth of each joint from the pelvis along the optical axis of the exemplar's camera, m, in
-/// the exemplar's own 3D pose carried to the subject's proportions by `model` (negated and
-/// with sides renamed for the mirror interpretation). The ground-plane scale takes the
-/// pelvis-to-ankle offset from here rather than from Taylor's lift: Taylor's offsets are
-/// square roots of small differences for bones near the image plane, which a few pixels of
-/// transfer error turn into tens of centimetres, while the exemplar's are those of a whole
-/// pose close to the frame's.
+/// The height of each ankle (left, right) over the lower one in the matched exemplar's pose,
+/// m, with the sides renamed when `mirrored`.
+fn exemplar_ankles_above_lower_m(
+    model: &BodyModel,
+    exemplar: &Exemplar,
+    mirrored: bool,
+) -> [Real; 2] {
+    use ecpf_core::Joint;
+    let joints = model.forward_kinematics(&exemplar.pose).joints_in_world;
+    let (l, r) = (
+        joints[Joint::LAnkle.index()].z,
+        joints[Joint::RAnkle.index()].z,
+    );
+    let (l, r) = if mirrored { (r, l) } else { (l, r) };
+    let lower = l.min(r);
+    [l - lower, r - lower]
+}
+
+/// How a matched exemplar's pose is carried into the frame, as a map of vectors of the
+/// exemplar's world into the frame's world: turned about the vertical so that the pose keeps
+/// its heading relative to the horizontal direction of the viewing ray through the pelvis, and
+/// for the mirror interpretation first reflected through the vertical plane at the pelvis
+/// facing the exemplar's camera (with the sides then renamed). Both worlds have z up, so the
+/// pose keeps its lean from the vertical, whatever the two cameras' elevations. (Carrying it
+/// relative to the ray instead, or negating its depths for the mirror, which reflects it
+/// through the plane facing the tilted ray, would lean every upright bone by the difference or
+/// twice the elevation: on walk, with most matches seen from 15° above and the frame from
+/// 9°, the mirrored readings' ankles landed 300 mm nearer the camera than the truth's.)
+/// `None` for a degenerate exemplar record or a vertical ray.
+fn exemplar_into_frame(
+    exemplar: &Exemplar,
+    mirrored: bool,
+    pelvis_uv: &Vec2,
+    camera: &Camera,
+) -> Option<nalgebra::Matrix3<Real>> {
+    let world_from_pelvis = ecpf_core::world_from_pelvis(&exemplar.pose);
+    let camera_from_pelvis = exemplar.camera_from_pelvis()?.to_rotation_matrix();
+    let [rx, ry, rz] = exemplar.pelvis_ray_in_camera;
+    let ray_in_exemplar_world =
+        world_from_pelvis * camera_from_pelvis.inverse() * Vec3::new(rx, ry, rz);
+    let horizontal = |v: Vec3| Vec3::new(v.x, v.y, 0.0).try_normalize(1e-9);
+    let ray_exemplar = horizontal(ray_in_exemplar_world)?;
+    let ray_frame = horizontal(
+        camera.camera_from_world().rotation.inverse() * Vec3::new(pelvis_uv.x, pelvis_uv.y, 1.0),
+    )?;
+    let turn = ray_exemplar
+        .cross(&ray_frame)
+        .z
+        .atan2(ray_exemplar.dot(&ray_frame));
+    let turn = *Rot3::from_axis_angle(&Vec3::z_axis(), turn).matrix();
+    Some(if mirrored {
+        turn * (nalgebra::Matrix3::identity() - 2.0 * ray_exemplar * ray_exemplar.transpose())
+    } else {
+        turn
+    })
+}
+
+/// Depth of each joint from the pelvis along the frame camera's optical axis, m, in the
+/// matched exemplar's 3D pose carried to the subject's proportions by `model` and into the
+/// frame by `into_frame` ([`exemplar_into_frame`]; with the sides renamed when `mirrored`).
+/// The ground-plane scale takes the pelvis-to-ankle offset from here rather than from
+/// Taylor's lift: Taylor's offsets are square roots of small differences for bones near the
+/// image plane, which a few pixels of transfer error turn into tens of centimetres, while the
+/// exemplar's are those of a whole pose close to the frame's.
 fn exemplar_relative_depth_m(
     model: &BodyModel,
     exemplar: &Exemplar,
     mirrored: bool,
-) -> Option<[Real; JOINT_COUNT]> {
-    let camera_from_pelvis = exemplar.camera_from_pelvis()?;
-    let skeleton = model.forward_kinematics(&exemplar.pose);
-    let pelvis_from_world = skeleton.world_from_segment[0].rotation.inverse();
-    let joints = &skeleton.joints_in_world;
-    let depth = joints.map(|j| (camera_from_pelvis * (pelvis_from_world * (j - joints[0]))).z);
-    Some(if mirrored {
-        ecpf_core::Joint::ALL.map(|j| -depth[j.mirrored().index()])
+    into_frame: &nalgebra::Matrix3<Real>,
+    camera: &Camera,
+) -> [Real; JOINT_COUNT] {
+    let joints = model.forward_kinematics(&exemplar.pose).joints_in_world;
+    let camera_from_frame_world = camera.camera_from_world().rotation;
+    let depth = joints.map(|j| (camera_from_frame_world * (into_frame * (j - joints[0]))).z);
+    if mirrored {
+        ecpf_core::Joint::ALL.map(|j| depth[j.mirrored().index()])
     } else {
         depth
-    })
+    }
 }
 
 /// Standard deviation of a transferred joint's image position, px: the transfer's measured
@@ -382,11 +458,21 @@ impl PoseEstimator {
         fallback: &BodyState,
     ) -> Option<PoseEstimate> {
         let exemplar = &self.matcher.set().exemplars()[matched.exemplar];
-        let (joints_px, depth) = if mirrored {
+        let (pelvis_x, pelvis_y) = camera.undistort_pixel(&matched.joints_px[0]);
+        let into_frame =
+            exemplar_into_frame(exemplar, mirrored, &Vec2::new(pelvis_x, pelvis_y), camera);
+        let relative = into_frame
+            .map(|m| exemplar_relative_depth_m(&self.model, exemplar, mirrored, &m, camera));
+        let (joints_px, labels) = if mirrored {
             mirror_interpretation(&matched.joints_px, &matched.depth)
         } else {
             (matched.joints_px, matched.depth)
         };
+        // The depth labels of the pose as carried into the frame (the exemplar's own labels,
+        // flipped for the mirror, when it cannot be carried).
+        let depth = relative
+            .map(|r| depth_orders(&r.map(|z| Pt3::new(0.0, 0.0, z))))
+            .unwrap_or(labels);
         let uv = joints_px.map(|p| {
             let (x, y) = camera.undistort_pixel(&p);
             Vec2::new(x, y)
@@ -397,10 +483,10 @@ impl PoseEstimator {
         let agrees = |s: Real, tolerance: Real| {
             s.is_finite() && s > 0.0 && (s / s_shape).max(s_shape / s) <= tolerance
         };
-        let relative = exemplar_relative_depth_m(&self.model, exemplar, mirrored);
-        let s_ground = self
-            .ground_ankle_height_m
-            .and_then(|h| ground_scale(&joints_px, relative.as_ref()?, camera, h));
+        let s_ground = self.ground_ankle_height_m.and_then(|h| {
+            let above = exemplar_ankles_above_lower_m(&self.model, exemplar, mirrored);
+            ground_scale(&joints_px, relative.as_ref()?, above, camera, h)
+        });
         // Taylor's offsets, fused with the exemplar's where foreshortening tells little.
         let prior = relative.as_ref().map(|r| DepthPrior {
             relative_depth_m: r,
@@ -429,7 +515,7 @@ impl PoseEstimator {
         let lifted = lifted?;
         let world_from_camera = camera.world_from_camera();
         let joints_in_world = lifted.joints_in_camera.map(|p| world_from_camera * p);
-        let root = exemplar_root_in_world(exemplar, mirrored, &uv[0], camera);
+        let root = into_frame.map(|m| exemplar_root_in_world(exemplar, mirrored, &m));
         let state =
             self.model
                 .inverse_kinematics_with_root(&joints_in_world, root.as_ref(), fallback)?;
@@ -443,42 +529,21 @@ impl PoseEstimator {
     }
 }
 
-/// The exemplar's pelvis orientation carried into the frame, as `world_from_pelvis`: its tilt
-/// from the vertical as the exemplar pose has it (both worlds have z up), turned about the
-/// vertical so that its heading relative to the horizontal direction of the viewing ray
-/// through the pelvis is the exemplar's. Carrying the whole orientation relative to the ray
-/// instead would lean the body by the difference between the two cameras' elevations.
-/// `mirrored`: that of the mirror interpretation, the exemplar pose reflected through the
-/// vertical plane facing its camera with its sides renamed (`S·R·diag(−1, 1, 1)`, `S` the
-/// reflection; a rotation again). `None` for a degenerate exemplar record or a vertical ray.
+/// The exemplar's pelvis orientation carried into the frame by `into_frame`
+/// ([`exemplar_into_frame`]), as `world_from_pelvis`; for the mirror interpretation with its
+/// sides renamed (`M·R·diag(−1, 1, 1)`, a rotation again).
 fn exemplar_root_in_world(
     exemplar: &Exemplar,
     mirrored: bool,
-    pelvis_uv: &Vec2,
-    camera: &Camera,
-) -> Option<Rot3> {
+    into_frame: &nalgebra::Matrix3<Real>,
+) -> Rot3 {
     let world_from_pelvis = ecpf_core::world_from_pelvis(&exemplar.pose);
-    let camera_from_pelvis = exemplar.camera_from_pelvis()?.to_rotation_matrix();
-    let [rx, ry, rz] = exemplar.pelvis_ray_in_camera;
-    let ray_in_exemplar_world =
-        world_from_pelvis * camera_from_pelvis.inverse() * Vec3::new(rx, ry, rz);
-    let horizontal = |v: Vec3| Vec3::new(v.x, v.y, 0.0).try_normalize(1e-9);
-    let ray_exemplar = horizontal(ray_in_exemplar_world)?;
-    let ray_frame = horizontal(
-        camera.camera_from_world().rotation.inverse() * Vec3::new(pelvis_uv.x, pelvis_uv.y, 1.0),
-    )?;
-    let world_from_pelvis = if mirrored {
-        let reflect = nalgebra::Matrix3::identity() - 2.0 * ray_exemplar * ray_exemplar.transpose();
-        let rename = nalgebra::Matrix3::from_diagonal(&Vec3::new(-1.0, 1.0, 1.0));
-        Rot3::from_matrix_unchecked(reflect * world_from_pelvis.matrix() * rename)
+    let carried = into_frame * world_from_pelvis.matrix();
+    Rot3::from_matrix_unchecked(if mirrored {
+        carried * nalgebra::Matrix3::from_diagonal(&Vec3::new(-1.0, 1.0, 1.0))
     } else {
-        world_from_pelvis
-    };
-    let turn = ray_exemplar
-        .cross(&ray_frame)
-        .z
-        .atan2(ray_exemplar.dot(&ray_frame));
-    Some(Rot3::from_axis_angle(&Vec3::z_axis(), turn) * world_from_pelvis)
+        carried
+    })
 }
 
 /// Renders an exemplar of `model` in `state` seen by `raster`'s camera: the shaded body over
