@@ -354,6 +354,11 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "travel.distance_m",
         ),
         (
+            "trust_interval.toml",
+            "[tracker]\ntrust_interval_s = 0.0\n",
+            "trust_interval_s",
+        ),
+        (
             "joint_prior.toml",
             "[tracker.likelihood.joint_prior]\nweight = -1.0\n",
             "joint_prior.weight",

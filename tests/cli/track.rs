@@ -208,6 +208,77 @@ fn ecpf_beats_the_classic_pf_on_a_short_walk() {
     );
 }
 
+#[test]
+fn steps_at_times_one_interval_apart_track_as_plain_steps_and_longer_ones_differ() {
+    // Frames 1, 5, 9 of walk: timed one trust interval apart they must track exactly as
+    // `step` does; timed four intervals apart the exemplar's move is trusted more, so the
+    // estimates must differ (the compounding itself is unit-tested in the tracker).
+    let set = small_exemplars();
+    let mut take = synth::builtin("walk", 1).unwrap();
+    let info = take.info().clone();
+    let frames: Vec<(image::GrayImage, image::GrayImage)> = [1, 5, 9]
+        .iter()
+        .map(|&n| {
+            let f = take.frame(n).unwrap();
+            (
+                f.views[0].image.to_luma8(),
+                f.views[0].mask.clone().unwrap(),
+            )
+        })
+        .collect();
+    let config = TrackerConfig {
+        trust_interval_s: 0.25,
+        ..TrackerConfig::default()
+    };
+    let run = |times: Option<Real>| {
+        let matcher = ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap();
+        let model = BodyModel::new(info.body).unwrap();
+        let mut tracker = Tracker::new(
+            config.clone(),
+            model,
+            vec![info.cameras[0].clone()],
+            Some(matcher),
+        )
+        .unwrap();
+        tracker.initialize(&info.initial_pose.unwrap()).unwrap();
+        frames
+            .iter()
+            .enumerate()
+            .map(|(k, (gray, mask))| {
+                let views = [ecpf_vision::ViewInput {
+                    gray,
+                    mask: Some(mask),
+                }];
+                let r = match times {
+                    Some(step_s) => tracker.step_at(&views, k as Real * step_s),
+                    None => tracker.step(&views),
+                };
+                r.unwrap().estimate.unwrap()
+            })
+            .collect::<Vec<_>>()
+    };
+    let plain = run(None);
+    assert_eq!(run(Some(0.25)), plain);
+    let longer = run(Some(1.0));
+    // The first frame counts one interval either way.
+    assert_eq!(longer[0], plain[0]);
+    assert_ne!(
+        longer[1..],
+        plain[1..],
+        "the time since the last frame must matter"
+    );
+    let bad = TrackerConfig {
+        trust_interval_s: 0.0,
+        ..TrackerConfig::default()
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("trust_interval_s")
+    );
+}
+
 /// Frame 1 of the built-in walk (seed 1): the take, its body, camera 0's gray image and mask,
 /// and the true state.
 fn walk_frame_one() -> (
@@ -321,8 +392,9 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// the classic PF under the same drop, both from the take's initial pose, with the small
 /// training exemplar set above (seed 101, never an evaluation seed).
 ///
-/// Measured here (walk seed 1, 500 particles): EC-PF 131 mm mean and PF 927 mm over frames
-/// 1..200 with the drop (EC-PF 185 mm before the mirror readings and the exemplar's depths
+/// Measured here (walk seed 1, 500 particles): EC-PF 127 mm mean and PF 927 mm over frames
+/// 1..200 with the drop (EC-PF 131 mm before the trust followed the time between frames;
+/// 185 mm before the mirror readings and the exemplar's depths
 /// were carried into the frame upright and the floor cue took the exemplar's stance foot;
 /// 187 mm before the joint-angle prior, learned here from the
 /// small set's 192 poses of one walk; 196 mm before the likelihood-weighted mean of the candidates,
@@ -333,9 +405,9 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// arm priors, 844 mm before the floor-contact prior). The bound on EC-PF, 160 mm, the
 /// measured figure plus about 20 %, is a guard against regressions, far above the paper's
 /// 80 mm, which EC-PF does not reach yet (README, Status). The PF must stay at least 2× worse,
-/// the target ratio (measured 7.1×). Smoothed offline (σ 0.1 s, across the gap by
+/// the target ratio (measured 7.3×). Smoothed offline (σ 0.1 s, across the gap by
 /// time), EC-PF's trajectory must be at least 5 % better than the filter's own (measured
-/// 113 mm, 14 % better; the PF's 925 mm).
+/// 111 mm, 13 % better; the PF's 925 mm).
 #[test]
 fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     let set = small_exemplars();

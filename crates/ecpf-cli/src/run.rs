@@ -491,7 +491,8 @@ fn track_frames(
             })
             .collect();
         let t2 = Instant::now();
-        let result = tracker.step(&inputs)?;
+        let time_s = (number - info.frame_start) as f64 / info.fps;
+        let result = tracker.step_at(&inputs, time_s)?;
         let t3 = Instant::now();
         let times = &mut state.times;
         times.decode_s += (t1 - t0).as_secs_f64();
@@ -519,7 +520,6 @@ fn track_frames(
             }
             None => FrameError::without_figures(number),
         };
-        let time_s = (number - info.frame_start) as f64 / info.fps;
         // Kept only for the offline smoothing.
         if let (Some(estimate), Some(_)) = (result.estimate, options.smoothing_sigma_s) {
             state.trajectory.push(TrajectoryPoint {

@@ -111,12 +111,13 @@ pub struct TrackerConfig {
     /// sums its terms over the cameras, so the threshold is this times the camera count).
     pub lost_log_likelihood: Real,
     /// Share in `[0, 1]` of the exemplar's root-translation move along camera 0's line of sight
-    /// through the pelvis that EC-PF applies (the move across it and the root rotation follow
+    /// through the pelvis that EC-PF applies per [`TrackerConfig::trust_interval_s`] (the move
+    /// across it and the root rotation follow
     /// the exemplar fully, the joint angles by [`TrackerConfig::joint_trust`], all scaled by
     /// the confidence).
     pub translation_trust: Real,
     /// Share in `[0, 1]` of the exemplar's move of the joint angles (every DOF but the root's
-    /// six) that EC-PF applies per frame, scaled by the confidence
+    /// six) that EC-PF applies per [`TrackerConfig::trust_interval_s`], scaled by the confidence
     /// ([`ConditionalTransition::with_exemplar_gain`]); 1 is the paper's `f`. Below 1 the cloud
     /// trails the matches and the likelihood pulls it to the images, which averages out the
     /// matches' frame-to-frame jitter.
@@ -128,6 +129,12 @@ pub struct TrackerConfig {
     /// fit alike (its terms are sums over hundreds of pixels), so `T` of a few units averages
     /// those and leaves out the ones that fit clearly worse.
     pub candidate_temperature: Real,
+    /// The frame interval, s, at which [`TrackerConfig::translation_trust`] and
+    /// [`TrackerConfig::joint_trust`] are the shares of the exemplar's move taken per step.
+    /// A step over `Δt` ([`Tracker::step_at`]) takes `1 − (1 − g)^(Δt / trust_interval_s)` of
+    /// it, so the cloud trails the matches by the same time at any frame rate and follows
+    /// them almost fully across dropped frames; [`Tracker::step`] counts one interval.
+    pub trust_interval_s: Real,
     /// The direction of travel that EC-PF's estimator uses to tell front from back and the
     /// likelihood's heading prior compares the facing with.
     pub travel: TravelConfig,
@@ -213,6 +220,7 @@ impl Default for TrackerConfig {
             translation_trust: 0.3,
             joint_trust: 0.3,
             candidate_temperature: 3.0,
+            trust_interval_s: 1.0 / 60.0,
             travel: TravelConfig::default(),
         }
     }
@@ -279,6 +287,13 @@ impl TrackerConfig {
                 "travel.distance_m",
                 self.travel.distance_m.to_string(),
                 "a distance > 0 m",
+            );
+        }
+        if !(self.trust_interval_s.is_finite() && self.trust_interval_s > 0.0) {
+            return invalid(
+                "trust_interval_s",
+                self.trust_interval_s.to_string(),
+                "a frame interval > 0 s",
             );
         }
         if !(self.candidate_temperature.is_finite() && self.candidate_temperature >= 0.0) {
@@ -371,6 +386,8 @@ pub struct Tracker {
     edge_scratch: EdgeScratch,
     views: Vec<ViewObservation>,
     frames: u64,
+    /// The time of the last [`Tracker::step_at`], s.
+    last_time_s: Option<Real>,
 }
 
 impl std::fmt::Debug for Tracker {
@@ -426,6 +443,7 @@ impl Tracker {
             edge_scratch: EdgeScratch::new(),
             views: Vec::new(),
             frames: 0,
+            last_time_s: None,
         })
     }
 
@@ -486,8 +504,34 @@ impl Tracker {
         Ok(())
     }
 
-    /// Tracks one frame.
+    /// Tracks one frame, one [`TrackerConfig::trust_interval_s`] after the last.
     pub fn step(&mut self, views: &[ViewInput<'_>]) -> Result<FrameResult> {
+        self.step_over(views, 1.0)
+    }
+
+    /// Tracks the frame taken at `time_s` (any clock, s): the exemplar's move is trusted by
+    /// the time since the last frame given so ([`TrackerConfig::trust_interval_s`]). The
+    /// first frame, a time that does not advance or is not finite count one interval.
+    pub fn step_at(&mut self, views: &[ViewInput<'_>], time_s: Real) -> Result<FrameResult> {
+        let intervals = match self.last_time_s {
+            Some(last) if time_s.is_finite() && time_s > last => {
+                (time_s - last) / self.config.trust_interval_s
+            }
+            _ => 1.0,
+        };
+        if time_s.is_finite() {
+            self.last_time_s = Some(time_s);
+        }
+        self.step_over(views, intervals)
+    }
+
+    /// The share of the exemplar's move taken over `intervals` trust intervals by a share
+    /// `per_interval` per interval.
+    fn trust_over(per_interval: Real, intervals: Real) -> Real {
+        1.0 - (1.0 - per_interval).powf(intervals)
+    }
+
+    fn step_over(&mut self, views: &[ViewInput<'_>], intervals: Real) -> Result<FrameResult> {
         self.frames += 1;
         let travel_on_ground = self.travel_on_ground();
         self.likelihood.set_travel_on_ground(travel_on_ground);
@@ -577,6 +621,9 @@ impl Tracker {
         let report = match self.filter.as_mut() {
             Some(Filter::Pf(pf)) => match self.config.filter {
                 FilterKind::Ecpf => {
+                    let joint_trust = Self::trust_over(self.config.joint_trust, intervals);
+                    let translation_trust =
+                        Self::trust_over(self.config.translation_trust, intervals);
                     let mut transition = ConditionalTransition::new(
                         &space,
                         &self.previous,
@@ -588,11 +635,7 @@ impl Tracker {
                         &self.config.blend,
                     )
                     .with_exemplar_gain(&StateVector::from_fn(|i, _| {
-                        if i < dof::NECK_FLEX {
-                            1.0
-                        } else {
-                            self.config.joint_trust
-                        }
+                        if i < dof::NECK_FLEX { 1.0 } else { joint_trust }
                     }));
                     // The exemplar's absolute depth is its least reliable part (a few percent
                     // of scale error is tens of centimetres along the line of sight), while
@@ -608,7 +651,7 @@ impl Tracker {
                             transition.drift[2],
                         );
                         let along = ray * root_move.dot(&ray);
-                        let trusted = root_move - along * (1.0 - self.config.translation_trust);
+                        let trusted = root_move - along * (1.0 - translation_trust);
                         for (i, v) in trusted.iter().enumerate() {
                             transition.drift[i] = *v;
                         }
@@ -806,4 +849,21 @@ fn unreachable_filter() -> Result<ecpf_core::StepReport<STATE_DIM>> {
     Err(VisionError::Empty {
         what: "particle filter (not initialised)",
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trust_compounds_over_intervals() {
+        for g in [0.0, 0.3, 0.7, 1.0] {
+            assert!((Tracker::trust_over(g, 1.0) - g).abs() < 1e-12);
+            let twice = g + (1.0 - g) * g;
+            assert!((Tracker::trust_over(g, 2.0) - twice).abs() < 1e-12, "{g}");
+            assert!(Tracker::trust_over(g, 0.5) <= g + 1e-12);
+        }
+        // Across a long gap the exemplar's move is taken almost fully.
+        assert!(Tracker::trust_over(0.3, 25.0) > 0.999);
+    }
 }
