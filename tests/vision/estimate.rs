@@ -36,13 +36,18 @@ fn gait_pose(phase: Real, heading: Real, x: Real, y: Real) -> BodyState {
     s
 }
 
-fn camera() -> Camera {
-    let k = Intrinsics {
+/// The built-in rig's intrinsics (644×484).
+fn intrinsics() -> Intrinsics {
+    Intrinsics {
         fx: 760.0,
         fy: 760.0,
         cx: 322.0,
         cy: 242.0,
-    };
+    }
+}
+
+fn camera() -> Camera {
+    let k = intrinsics();
     Camera::look_at(
         "cam1",
         644,
@@ -298,27 +303,11 @@ fn with_the_exact_exemplar_the_estimate_is_close() {
     // the choice of exemplar.
     let model = BodyModel::default();
     let cam = camera();
-    let raster = Rasterizer::new(cam.clone());
-    let features = FeatureParams::default();
     let truth = gait_pose(0.3, 0.8, 0.2, -0.1);
-    let e = render_exemplar(&raster, &model, &truth, &features, "oracle".into())
-        .unwrap()
-        .unwrap();
-    let set = ExemplarSet::new(features.shape_context, vec![e]).unwrap();
-    let matcher = ExemplarMatcher::new(set, MatchParams::default()).unwrap();
-    let mut estimator = PoseEstimator::new(matcher, model.clone(), features);
-    let mut buffers = RenderBuffers::new(644, 484);
-    raster
-        .render_body_into(&model, &truth, &mut buffers)
-        .unwrap();
-    let mut rgb = RgbImage::new(644, 484);
-    let background = RgbImage::from_pixel(644, 484, Rgb([128, 128, 128]));
-    raster
-        .shade_into(&buffers, &background, &DEFAULT_SEGMENT_COLORS, &mut rgb)
-        .unwrap();
-    let gray = image::DynamicImage::ImageRgb8(rgb).to_luma8();
+    let mut estimator = single_exemplar_estimator(&cam, &model, &truth);
+    let (gray, mask) = render_frame(&cam, &model, &truth);
     let est = estimator
-        .estimate(&gray, Some(&buffers.mask), &cam, &BodyState::zeros(), None)
+        .estimate(&gray, Some(&mask), &cam, &BodyState::zeros(), None)
         .unwrap()
         .unwrap();
     let truth_joints = model.forward_kinematics(&truth).joints_in_world;
@@ -351,12 +340,7 @@ fn an_exemplar_seen_from_another_camera_transfers_the_heading() {
     // The same relative view from a camera a quarter turn round: the estimate's yaw must turn
     // with the camera.
     let model = BodyModel::default();
-    let k = Intrinsics {
-        fx: 760.0,
-        fy: 760.0,
-        cx: 322.0,
-        cy: 242.0,
-    };
+    let k = intrinsics();
     let cam_a = Camera::look_at(
         "a",
         644,
@@ -375,47 +359,12 @@ fn an_exemplar_seen_from_another_camera_transfers_the_heading() {
         Pt3::new(0.0, 0.0, 0.9),
     )
     .unwrap();
-    let features = FeatureParams::default();
     let pose_a = gait_pose(0.3, 0.8, 0.0, 0.0);
     let pose_b = gait_pose(0.3, 0.8 + std::f64::consts::FRAC_PI_2, 0.0, 0.0);
-    let e = render_exemplar(
-        &Rasterizer::new(cam_a),
-        &model,
-        &pose_a,
-        &features,
-        "a".into(),
-    )
-    .unwrap()
-    .unwrap();
-    let set = ExemplarSet::new(features.shape_context, vec![e]).unwrap();
-    let mut estimator = PoseEstimator::new(
-        ExemplarMatcher::new(set, MatchParams::default()).unwrap(),
-        model.clone(),
-        features,
-    );
-    let raster_b = Rasterizer::new(cam_b.clone());
-    let mut buffers = RenderBuffers::new(644, 484);
-    raster_b
-        .render_body_into(&model, &pose_b, &mut buffers)
-        .unwrap();
-    let mut rgb = RgbImage::new(644, 484);
-    raster_b
-        .shade_into(
-            &buffers,
-            &RgbImage::from_pixel(644, 484, Rgb([128, 128, 128])),
-            &DEFAULT_SEGMENT_COLORS,
-            &mut rgb,
-        )
-        .unwrap();
-    let gray = image::DynamicImage::ImageRgb8(rgb).to_luma8();
+    let mut estimator = single_exemplar_estimator(&cam_a, &model, &pose_a);
+    let (gray, mask) = render_frame(&cam_b, &model, &pose_b);
     let est = estimator
-        .estimate(
-            &gray,
-            Some(&buffers.mask),
-            &cam_b,
-            &BodyState::zeros(),
-            None,
-        )
+        .estimate(&gray, Some(&mask), &cam_b, &BodyState::zeros(), None)
         .unwrap()
         .unwrap();
     let yaw_error =
@@ -423,6 +372,30 @@ fn an_exemplar_seen_from_another_camera_transfers_the_heading() {
     let e = model.joint_error_mm(&est.state, &pose_b);
     eprintln!("rotated camera: yaw error {yaw_error:.1} deg, joint error {e:.0} mm");
     assert!(yaw_error.abs() < 5.0 && e < 80.0);
+}
+
+/// An estimator whose exemplar set is `pose` seen by `camera` alone.
+fn single_exemplar_estimator(
+    camera: &Camera,
+    model: &BodyModel,
+    pose: &BodyState,
+) -> PoseEstimator {
+    let features = FeatureParams::default();
+    let e = render_exemplar(
+        &Rasterizer::new(camera.clone()),
+        model,
+        pose,
+        &features,
+        "only".into(),
+    )
+    .unwrap()
+    .unwrap();
+    let set = ExemplarSet::new(features.shape_context, vec![e]).unwrap();
+    PoseEstimator::new(
+        ExemplarMatcher::new(set, MatchParams::default()).unwrap(),
+        model.clone(),
+        features,
+    )
 }
 
 /// Renders `state` seen by `camera` as the estimator takes frames: gray and the mask.
@@ -457,12 +430,7 @@ fn a_match_seen_from_higher_up_and_its_mirror_stand_as_upright_as_the_truth() {
     // the vertical plane facing the camera with its sides renamed: for these gait poses, half a
     // cycle on and turned round), which the estimator reads as the mirror of the match.
     let model = BodyModel::default();
-    let k = Intrinsics {
-        fx: 760.0,
-        fy: 760.0,
-        cx: 322.0,
-        cy: 242.0,
-    };
+    let k = intrinsics();
     let at_elevation = |name: &str, deg: Real| {
         let height = 0.9 + 5.5 * deg.to_radians().tan();
         Camera::look_at(
@@ -476,25 +444,10 @@ fn a_match_seen_from_higher_up_and_its_mirror_stand_as_upright_as_the_truth() {
         .unwrap()
     };
     let (high, low) = (at_elevation("high", 15.0), at_elevation("low", 5.0));
-    let features = FeatureParams::default();
     // Facing the camera (yaw π faces −y), and its mirror image facing away.
     let pose = gait_pose(0.3, std::f64::consts::PI, 0.0, 0.0);
     let mirror = gait_pose(0.8, 0.0, 0.0, 0.0);
-    let e = render_exemplar(
-        &Rasterizer::new(high),
-        &model,
-        &pose,
-        &features,
-        "high".into(),
-    )
-    .unwrap()
-    .unwrap();
-    let set = ExemplarSet::new(features.shape_context, vec![e]).unwrap();
-    let mut estimator = PoseEstimator::new(
-        ExemplarMatcher::new(set, MatchParams::default()).unwrap(),
-        model.clone(),
-        features,
-    );
+    let mut estimator = single_exemplar_estimator(&high, &model, &pose);
     let r = low.camera_from_world().rotation;
     // Depth of each ankle below the pelvis in the low camera, m.
     let ankle_depths = |s: &BodyState| {
