@@ -100,7 +100,8 @@ pub const GROUND_AGREEMENT: Real = 1.2;
 
 /// Height over which an ankle of the matched exemplar's pose, above its lower ankle, counts
 /// for less as the foot on the floor in the ground-plane scale (see the module docs), m: its
-/// weight falls by a factor `e` per this much.
+/// weight falls by a factor `e` per this much. Over the nine held-apart takes 0.01 m gave
+/// 1 049 mm and 0.1 m (nearly the mean of both ankles) 1 167 mm, against 1 046 mm.
 pub const STANCE_HEIGHT_M: Real = 0.03;
 
 /// The scale from the floor. A foot on the floor has its ankle at `ankle_height_m` over the
