@@ -142,15 +142,10 @@ fn ground_scale(
     (weight > 0.0 && pelvis_z > 0.0).then(|| 1.0 / pelvis_z)
 }
 
-/// The height of each ankle (left, right) over the lower one in the matched exemplar's pose,
-/// m, with the sides renamed when `mirrored`.
-fn exemplar_ankles_above_lower_m(
-    model: &BodyModel,
-    exemplar: &Exemplar,
-    mirrored: bool,
-) -> [Real; 2] {
+/// The height of each ankle (left, right) over the lower one in the matched exemplar's pose
+/// (its `joints` in its world, z up), m, with the sides renamed when `mirrored`.
+fn exemplar_ankles_above_lower_m(joints: &[Pt3; JOINT_COUNT], mirrored: bool) -> [Real; 2] {
     use ecpf_core::Joint;
-    let joints = model.forward_kinematics(&exemplar.pose).joints_in_world;
     let (l, r) = (
         joints[Joint::LAnkle.index()].z,
         joints[Joint::RAnkle.index()].z,
@@ -200,20 +195,18 @@ fn exemplar_into_frame(
 }
 
 /// Depth of each joint from the pelvis along the frame camera's optical axis, m, in the
-/// matched exemplar's 3D pose carried to the subject's proportions by `model` and into the
-/// frame by `into_frame` ([`exemplar_into_frame`]; with the sides renamed when `mirrored`).
+/// matched exemplar's 3D pose (its `joints` in its world, with the subject's proportions)
+/// carried into the frame by `into_frame` ([`exemplar_into_frame`]; with the sides renamed when `mirrored`).
 /// The ground-plane scale takes the pelvis-to-ankle offset from here rather than from
 /// Taylor's lift: Taylor's offsets are square roots of small differences for bones near the
 /// image plane, which a few pixels of transfer error turn into tens of centimetres, while the
 /// exemplar's are those of a whole pose close to the frame's.
 fn exemplar_relative_depth_m(
-    model: &BodyModel,
-    exemplar: &Exemplar,
+    joints: &[Pt3; JOINT_COUNT],
     mirrored: bool,
     into_frame: &nalgebra::Matrix3<Real>,
     camera: &Camera,
 ) -> [Real; JOINT_COUNT] {
-    let joints = model.forward_kinematics(&exemplar.pose).joints_in_world;
     let camera_from_frame_world = camera.camera_from_world().rotation;
     let depth = joints.map(|j| (camera_from_frame_world * (into_frame * (j - joints[0]))).z);
     if mirrored {
@@ -459,25 +452,28 @@ impl PoseEstimator {
         fallback: &BodyState,
     ) -> Option<PoseEstimate> {
         let exemplar = &self.matcher.set().exemplars()[matched.exemplar];
-        let (pelvis_x, pelvis_y) = camera.undistort_pixel(&matched.joints_px[0]);
-        let into_frame =
-            exemplar_into_frame(exemplar, mirrored, &Vec2::new(pelvis_x, pelvis_y), camera);
-        let relative = into_frame
-            .map(|m| exemplar_relative_depth_m(&self.model, exemplar, mirrored, &m, camera));
         let (joints_px, labels) = if mirrored {
             mirror_interpretation(&matched.joints_px, &matched.depth)
         } else {
             (matched.joints_px, matched.depth)
         };
+        let uv = joints_px.map(|p| {
+            let (x, y) = camera.undistort_pixel(&p);
+            Vec2::new(x, y)
+        });
+        // The exemplar's pose with the subject's proportions, once for its depths and its feet.
+        let exemplar_joints = self
+            .model
+            .forward_kinematics(&exemplar.pose)
+            .joints_in_world;
+        let into_frame = exemplar_into_frame(exemplar, mirrored, &uv[0], camera);
+        let relative =
+            into_frame.map(|m| exemplar_relative_depth_m(&exemplar_joints, mirrored, &m, camera));
         // The depth labels of the pose as carried into the frame (the exemplar's own labels,
         // flipped for the mirror, when it cannot be carried).
         let depth = relative
             .map(|r| depth_orders(&r.map(|z| Pt3::new(0.0, 0.0, z))))
             .unwrap_or(labels);
-        let uv = joints_px.map(|p| {
-            let (x, y) = camera.undistort_pixel(&p);
-            Vec2::new(x, y)
-        });
         let k = camera.intrinsics();
         let focal = 0.5 * (k.fx + k.fy);
         let s_shape = matched.tps_scale * exemplar.view.px_per_m() / focal;
@@ -485,7 +481,7 @@ impl PoseEstimator {
             s.is_finite() && s > 0.0 && (s / s_shape).max(s_shape / s) <= tolerance
         };
         let s_ground = self.ground_ankle_height_m.and_then(|h| {
-            let above = exemplar_ankles_above_lower_m(&self.model, exemplar, mirrored);
+            let above = exemplar_ankles_above_lower_m(&exemplar_joints, mirrored);
             ground_scale(&joints_px, relative.as_ref()?, above, camera, h)
         });
         // Taylor's offsets, fused with the exemplar's where foreshortening tells little.
