@@ -363,6 +363,11 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "[tracker.likelihood.joint_prior]\nweight = -1.0\n",
             "joint_prior.weight",
         ),
+        (
+            "extent.toml",
+            "[tracker.likelihood.extent]\nmax_z = 0.0\n",
+            "extent.max_z",
+        ),
         ("syntax.toml", "[tracker\n", "line 1"),
         (
             "dof.toml",

@@ -524,3 +524,112 @@ fn the_joint_prior_penalises_poses_unlike_the_learned_ones() {
     let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
     assert!(err.to_string().contains("joint_prior.floor_rad"), "{err}");
 }
+
+#[test]
+fn the_extent_term_sizes_the_body_to_its_silhouette() {
+    use ecpf_vision::{ExtentParams, PixelExtent, SilhouetteExtent};
+    let model = BodyModel::default();
+    let camera = room_camera();
+    let extent = ExtentParams {
+        weight: 1.0,
+        ..Default::default()
+    };
+    assert_eq!(LikelihoodParams::default().extent.weight, 0.0);
+    let with = room_likelihood(LikelihoodParams { extent, ..params() });
+    let without = room_likelihood(params());
+    let (truth, views) = standing_in_room();
+    let observed = *views[0].silhouette_extent().unwrap();
+    assert_eq!(
+        observed.clipped, [false; 4],
+        "the body stands inside the image"
+    );
+    // The cylinders' sides meet the rendered mask's within a pixel or so: the term is small at
+    // the truth and grows as the body slides along the line of sight (smaller or larger in the
+    // image), nearer and further alike.
+    let at_truth = with.terms(&truth, &views).extent;
+    assert!(at_truth < 0.5, "{at_truth}");
+    assert_eq!(without.terms(&truth, &views).extent, 0.0);
+    let pelvis = Pt3::new(truth[0], truth[1], truth[2]);
+    let ray = (pelvis - camera.center_in_world())
+        .try_normalize(1e-9)
+        .unwrap();
+    for along in [-0.3, 0.3] {
+        let mut x = truth;
+        for i in 0..3 {
+            x[i] += ray[i] * along;
+        }
+        let t = with.terms(&x, &views);
+        assert!(t.extent > at_truth + 2.0, "{along}: {t:?}");
+        let drop = with.log_likelihood(&truth, &views, &mut Default::default())
+            - with.log_likelihood(&x, &views, &mut Default::default());
+        let drop_image = without.log_likelihood(&truth, &views, &mut Default::default())
+            - without.log_likelihood(&x, &views, &mut Default::default());
+        assert!((drop - drop_image - (t.extent - at_truth)).abs() < 1e-9);
+        // An image term: not among the body priors.
+        assert_eq!(with.body_penalty(&x), without.body_penalty(&x));
+    }
+    // Each side costs ½ (Δ/σ)², up to ½ max_z²; a side on the border only when the model stops
+    // short of it.
+    let sides = PixelExtent {
+        top: 10.0,
+        bottom: 100.0,
+        left: 20.0,
+        right: 60.0,
+    };
+    let mask = SilhouetteExtent {
+        extent: sides,
+        clipped: [false; 4],
+    };
+    assert_eq!(extent.penalty(&sides, &mask), 0.0);
+    let low = PixelExtent {
+        bottom: 104.0,
+        ..sides
+    };
+    let expected = 0.5 * (4.0 / extent.sigma_px).powi(2);
+    assert!((extent.penalty(&low, &mask) - expected).abs() < 1e-12);
+    let far = PixelExtent {
+        bottom: 1000.0,
+        ..sides
+    };
+    let cap = 0.5 * extent.max_z * extent.max_z;
+    assert!((extent.penalty(&far, &mask) - cap).abs() < 1e-12);
+    let cut = SilhouetteExtent {
+        clipped: [false, true, false, false],
+        ..mask
+    };
+    assert_eq!(extent.penalty(&far, &cut), 0.0, "past the border");
+    let short = PixelExtent {
+        bottom: 96.0,
+        ..sides
+    };
+    assert!((extent.penalty(&short, &cut) - expected).abs() < 1e-12);
+    let bad = LikelihoodParams {
+        extent: ExtentParams {
+            sigma_px: 0.0,
+            ..extent
+        },
+        ..params()
+    };
+    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
+    assert!(err.to_string().contains("extent.sigma_px"), "{err}");
+}
+
+#[test]
+fn a_silhouette_extent_is_its_outermost_pixels_and_knows_the_border() {
+    use ecpf_vision::SilhouetteExtent;
+    let mut mask = image::GrayImage::new(40, 30);
+    assert_eq!(
+        SilhouetteExtent::of(&mask),
+        None,
+        "an empty mask has no extent"
+    );
+    for (x, y) in [(5, 7), (12, 3), (30, 20), (6, 29)] {
+        mask.put_pixel(x, y, image::Luma([255]));
+    }
+    let e = SilhouetteExtent::of(&mask).unwrap();
+    assert_eq!(
+        [e.extent.top, e.extent.bottom, e.extent.left, e.extent.right],
+        [2.5, 29.5, 4.5, 30.5]
+    );
+    assert_eq!(e.clipped, [false, true, false, false]);
+}

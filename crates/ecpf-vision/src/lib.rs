@@ -29,8 +29,9 @@ pub use exemplar::{
     MAX_EXEMPLAR_POINTS,
 };
 pub use likelihood::{
-    GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
-    LikelihoodScratch, LikelihoodTerms, PostureParams, ViewObservation,
+    ExtentParams, GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
+    LikelihoodScratch, LikelihoodTerms, PixelExtent, PostureParams, SilhouetteExtent,
+    ViewObservation,
 };
 pub use points::EdgePoint;
 pub use pose::{

@@ -15,9 +15,9 @@
 //! segment with a contour end or corner at or behind the camera plane counts all its samples
 //! as misses.
 //!
-//! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered]) [− body priors]` (eq. 16 with a
-//! temperature; the body priors are the optional terms below); the APF anneals it further
-//! with its own β.
+//! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered]) [− Σ_cameras extent] [− body
+//! priors]` (eq. 16 with a temperature; the extent term and the body priors are the optional
+//! terms below); the APF anneals it further with its own β.
 //!
 //! # Floor contact
 //!
@@ -100,6 +100,29 @@
 //! joint angles alone (no lean) the sums were 1 043 / 1 046; a floor of 0.1 rad gave 1 077
 //! (seed 0) and 0.05 rad 146 mm on `walk`, a weight of 0.3 (floor 0.1) 1 057 / 1 058. Counted
 //! once, not per camera.
+//!
+//! # Silhouette extent
+//!
+//! The silhouette term counts the model's samples that fall off the mask, and the uncovered
+//! term the share of the mask the model leaves bare; a model a few per cent too small or too
+//! far barely moves either (a share of the samples along the outline). Where the silhouette
+//! ends is measured to a pixel, though, and on a body of known size its height in the image is
+//! its distance: at 5.5 m, 10 cm along the line of sight moves the top and the bottom of a
+//! standing body by 2 px each. So, optionally ([`ExtentParams`]), each camera compares the four
+//! sides of the body's projection (the outermost rows and columns of its cylinders' end caps)
+//! with those of the mask ([`SilhouetteExtent`]): `extent = weight · Σ ½ min((Δ/σ)², max_z²)`
+//! over top, bottom, left and right, with `Δ` the side's miss in pixels and `σ`
+//! [`ExtentParams::sigma_px`]. A side of the mask on the image border may be cut off, so the model
+//! is charged there only for stopping short of it; `max_z` bounds what a wrong side costs (a
+//! shadow under the feet, a limb lost in a real mask). On the built-in `walk` at the truth
+//! (weight 1), 10 cm nearer costs 1.3 and 10 cm further 0.5, where the other image terms
+//! together gain 0.1 and lose 0.8; the rendered mask's sides lie within 0.3 px of the
+//! cylinders' on average, its top 1.1 px below theirs. An image term, it counts per camera and in the fit the tracker judges a lost
+//! track by. On the nine held-apart takes weight 0.3 (`max_z` 6) took the sum of EC-PF's mean
+//! errors from 1 046 / 1 037 / 1 018 to 980 / 1 017 / 1 009 mm (particle seeds 0 / 1 / 2), and
+//! `walk` from 120 to 113 mm (pelvis depth 87 to 83 mm); `max_z` 3 gave 990 / 1 034 / 1 014,
+//! weight 0.15 gave 1 019, 0.5 1 013 and 1 1 002 (seed 0), and weight 3 155 mm on `walk`: the
+//! sharper the term, the harder it pulls a wrongly posed body to the right size.
 
 use ecpf_core::{
     BodyModel, BodyState, Camera, Joint, JointAnglePrior, Likelihood, Pt2, Pt3, Real, Segment,
@@ -138,6 +161,120 @@ pub struct LikelihoodParams {
     /// The prior on the joint angles learned from example poses (off by default, as in the
     /// paper).
     pub joint_prior: JointPriorParams,
+    /// The silhouette-extent term (off by default, as in the paper).
+    pub extent: ExtentParams,
+}
+
+/// The silhouette-extent term of the likelihood (see the module docs): the four sides of the
+/// body's projection against the mask's.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExtentParams {
+    /// Weight of the term (0 turns it off).
+    pub weight: Real,
+    /// Spread of each side of the projected body about the silhouette's, px.
+    pub sigma_px: Real,
+    /// Largest standardised miss `|Δ|/σ` a side is charged for: a side further off costs as
+    /// much as one this far (a shadow or a lost limb in a real mask moves a side by tens of
+    /// pixels).
+    pub max_z: Real,
+}
+
+impl Default for ExtentParams {
+    fn default() -> Self {
+        Self {
+            weight: 0.0,
+            sigma_px: 2.0,
+            max_z: 6.0,
+        }
+    }
+}
+
+impl ExtentParams {
+    /// The penalty `weight · Σ ½ min((Δ/σ)², max_z²)` over the four sides of the projected
+    /// body `model` against the silhouette's `observed`. A side of the silhouette that touches
+    /// the image border is charged only when the model's falls inside it.
+    pub fn penalty(&self, model: &PixelExtent, observed: &SilhouetteExtent) -> Real {
+        let e = &observed.extent;
+        let sides = [
+            (model.top - e.top, observed.clipped[0], -1.0),
+            (model.bottom - e.bottom, observed.clipped[1], 1.0),
+            (model.left - e.left, observed.clipped[2], -1.0),
+            (model.right - e.right, observed.clipped[3], 1.0),
+        ];
+        let cap = self.max_z * self.max_z;
+        let sum: Real = sides
+            .into_iter()
+            .map(|(d, clipped, outwards)| {
+                // A clipped side: the body may reach past the border, not stop short of it.
+                let d = if clipped { (-d * outwards).max(0.0) } else { d };
+                let z = d / self.sigma_px;
+                0.5 * (z * z).min(cap)
+            })
+            .sum();
+        self.weight * sum
+    }
+}
+
+/// The sides of a region in the image, px (pixel centres at integers, so a region that fills
+/// row 0 has `top = −0.5`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PixelExtent {
+    /// Upper edge (smallest y).
+    pub top: Real,
+    /// Lower edge (largest y).
+    pub bottom: Real,
+    /// Left edge (smallest x).
+    pub left: Real,
+    /// Right edge (largest x).
+    pub right: Real,
+}
+
+/// The extent of a foreground mask: its outermost foreground rows and columns. A speck of
+/// noise moves a side as far as it lies; masks from the background model are cleaned of specks
+/// ([`crate::clean_mask_into`]), and [`ExtentParams::max_z`] bounds what a wrong side costs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SilhouetteExtent {
+    /// The sides, px.
+    pub extent: PixelExtent,
+    /// Whether each side (top, bottom, left, right) lies on the image border, where the
+    /// silhouette may be cut off.
+    pub clipped: [bool; 4],
+}
+
+impl SilhouetteExtent {
+    /// The extent of the pixels of `mask` above 0; `None` when it has none.
+    pub fn of(mask: &GrayImage) -> Option<Self> {
+        let (w, h) = (mask.width() as usize, mask.height() as usize);
+        // Whether each row and each column holds a foreground pixel.
+        let mut rows = vec![false; h];
+        let mut cols = vec![false; w];
+        for (i, row) in mask.as_raw().chunks_exact(w.max(1)).enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                if v > 0 {
+                    rows[i] = true;
+                    cols[j] = true;
+                }
+            }
+        }
+        let (top, bottom) = (
+            rows.iter().position(|&r| r)?,
+            rows.iter().rposition(|&r| r)?,
+        );
+        let (left, right) = (
+            cols.iter().position(|&c| c)?,
+            cols.iter().rposition(|&c| c)?,
+        );
+        Some(Self {
+            extent: PixelExtent {
+                top: top as Real - 0.5,
+                bottom: bottom as Real + 0.5,
+                left: left as Real - 0.5,
+                right: right as Real + 0.5,
+            },
+            clipped: [top == 0, bottom + 1 == h, left == 0, right + 1 == w],
+        })
+    }
 }
 
 /// The joint-angle prior of the likelihood (see the module docs): its weight and the spread
@@ -285,6 +422,7 @@ impl Default for LikelihoodParams {
             posture: PostureParams::default(),
             heading: HeadingParams::default(),
             joint_prior: JointPriorParams::default(),
+            extent: ExtentParams::default(),
         }
     }
 }
@@ -314,6 +452,7 @@ impl LikelihoodParams {
             ("posture.weight", self.posture.weight),
             ("heading.weight", self.heading.weight),
             ("joint_prior.weight", self.joint_prior.weight),
+            ("extent.weight", self.extent.weight),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -334,6 +473,8 @@ impl LikelihoodParams {
             ),
             ("heading.sigma_rad", self.heading.sigma_rad),
             ("joint_prior.floor_rad", self.joint_prior.floor_rad),
+            ("extent.sigma_px", self.extent.sigma_px),
+            ("extent.max_z", self.extent.max_z),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(VisionError::InvalidParameter {
@@ -366,6 +507,8 @@ pub struct ViewObservation {
     pub foreground: Option<GrayImage>,
     /// Foreground pixels sampled on a regular grid, for the uncovered term.
     grid: SampleGrid,
+    /// The foreground's extent, for the extent term.
+    extent: Option<SilhouetteExtent>,
 }
 
 /// Foreground samples on the grid `(j · step, i · step)`: which cells are foreground, their
@@ -412,11 +555,18 @@ impl ViewObservation {
             }
             grid.bounds = (c0, c1, r0, r1);
         }
+        let extent = foreground.as_ref().and_then(SilhouetteExtent::of);
         Ok(Self {
             edges,
             foreground,
             grid,
+            extent,
         })
+    }
+
+    /// The extent of the foreground, `None` without a mask or with an empty one.
+    pub fn silhouette_extent(&self) -> Option<&SilhouetteExtent> {
+        self.extent.as_ref()
     }
 
     /// The foreground pixels sampled for the uncovered term, in row order.
@@ -441,6 +591,9 @@ pub struct LikelihoodTerms {
     pub silhouette: Real,
     /// `Σ` uncovered share over cameras.
     pub uncovered: Real,
+    /// The silhouette-extent penalty summed over cameras, weighted (0 when
+    /// [`ExtentParams::weight`] is 0).
+    pub extent: Real,
     /// The floor-contact penalty, weighted (0 when [`GroundParams::weight`] is 0).
     pub ground: Real,
     /// The stance-leg penalty, weighted (0 when [`GroundParams::weight`] is 0).
@@ -623,6 +776,7 @@ impl ImageLikelihood {
             terms.edge += t.edge;
             terms.silhouette += t.silhouette;
             terms.uncovered += t.uncovered;
+            terms.extent += t.extent;
         }
         terms
     }
@@ -686,6 +840,13 @@ impl ImageLikelihood {
         let mut capsules = [Capsule::default(); ecpf_core::SEGMENT_COUNT];
         let mut capsule_count = 0;
         let mask = view.foreground.as_ref();
+        let observed_extent = view.extent.as_ref().filter(|_| p.extent.weight > 0.0);
+        let mut model_extent = PixelExtent {
+            top: Real::INFINITY,
+            bottom: Real::NEG_INFINITY,
+            left: Real::INFINITY,
+            right: Real::NEG_INFINITY,
+        };
         let uncovered_term =
             mask.is_some() && p.uncovered_weight > 0.0 && !view.grid.cells.is_empty();
         for cylinder in cylinders {
@@ -750,6 +911,15 @@ impl ImageLikelihood {
                 sums.sil_n += n_along * n_across;
                 continue;
             };
+            if observed_extent.is_some() {
+                extend_by_caps(
+                    &mut model_extent,
+                    &pinhole,
+                    &a_cam,
+                    &b_cam,
+                    cylinder.radius_m,
+                );
+            }
             for (a, b) in [(ends[0], ends[1]), (ends[2], ends[3])] {
                 let step = [(b[0] - a[0]) / n_edge as f32, (b[1] - a[1]) / n_edge as f32];
                 for k in 0..n_edge {
@@ -777,6 +947,14 @@ impl ImageLikelihood {
             }
         }
         let mut terms = LikelihoodTerms {
+            extent: observed_extent.map_or(0.0, |observed| {
+                if model_extent.top.is_finite() {
+                    p.extent.penalty(&model_extent, observed)
+                } else {
+                    // Nothing of the body projects: every side misses by the most charged.
+                    p.extent.weight * 2.0 * p.extent.max_z * p.extent.max_z
+                }
+            }),
             edge: if sums.edge_n > 0 {
                 Real::from(sums.edge) / sums.edge_n as Real
             } else {
@@ -807,6 +985,37 @@ impl ImageLikelihood {
             }
         }
         terms
+    }
+}
+
+/// Widens `extent` to the projections of the two end caps of a cylinder of `radius_m` between
+/// `a_cam` and `b_cam` (camera frame, both in front of the camera): each cap circle's
+/// extremes across the rows and the columns, taken at its centre's depth (the circle's own
+/// depth changes the projection by a share `radius / depth` of its size).
+fn extend_by_caps(
+    extent: &mut PixelExtent,
+    pinhole: &Pinhole,
+    a_cam: &Pt3,
+    b_cam: &Pt3,
+    radius_m: Real,
+) {
+    let Some(axis) = (b_cam - a_cam).try_normalize(1e-12) else {
+        return;
+    };
+    // The circle perpendicular to the axis reaches `r·sqrt(1 − axis_y²)` along y.
+    let reach_x = radius_m * (1.0 - axis.x * axis.x).max(0.0).sqrt();
+    let reach_y = radius_m * (1.0 - axis.y * axis.y).max(0.0).sqrt();
+    for c in [a_cam, b_cam] {
+        let (x, y) = ((c.x / c.z) as f32, (c.y / c.z) as f32);
+        let (dx, dy) = ((reach_x / c.z) as f32, (reach_y / c.z) as f32);
+        for (u, v) in [(x, y - dy), (x, y + dy), (x - dx, y), (x + dx, y)] {
+            let (px, py) = pinhole.pixel(u, v);
+            let (px, py) = (Real::from(px), Real::from(py));
+            extent.top = extent.top.min(py);
+            extent.bottom = extent.bottom.max(py);
+            extent.left = extent.left.min(px);
+            extent.right = extent.right.max(px);
+        }
     }
 }
 
@@ -900,6 +1109,7 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
             * (p.edge_weight * t.edge
                 + p.silhouette_weight * t.silhouette
                 + p.uncovered_weight * t.uncovered)
+            - t.extent
             - t.body_sum()
     }
 }

@@ -46,7 +46,7 @@ use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
 use crate::likelihood::{
-    GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
+    ExtentParams, GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
     PostureParams, ViewObservation,
 };
 use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
@@ -207,6 +207,10 @@ impl Default for TrackerConfig {
                 joint_prior: JointPriorParams {
                     weight: 1.0,
                     ..JointPriorParams::default()
+                },
+                extent: ExtentParams {
+                    weight: 0.3,
+                    ..ExtentParams::default()
                 },
                 ..LikelihoodParams::default()
             },
