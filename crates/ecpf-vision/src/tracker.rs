@@ -179,6 +179,22 @@ fn default_sigma_smooth() -> StateVector<STATE_DIM> {
     })
 }
 
+/// The default noise of EC-PF around a trusted exemplar move: half the smooth model's for the
+/// root rotation and the joints (0.015 rad, 0.05 rad per frame), and the smooth model's 3 cm per
+/// frame for the root translation. The exemplar's root move is trusted only in part along the
+/// line of sight ([`TrackerConfig::translation_trust`]), where one view measures least, so the
+/// cloud needs the spread for the likelihood (the floor and the silhouette's extent) to pull it
+/// to the right distance: with half of it (1.5 cm) the nine held-apart takes summed 980 / 1 017 /
+/// 1 009 mm (particle seeds 0 / 1 / 2), with 3 cm 965 / 948 / 907, with 5 cm 953 / 971 (seeds
+/// 0 / 1); 3 cm for the root rotation too gave 953, 8 cm for the joints 973 (seed 0).
+fn default_sigma_exemplar() -> StateVector<STATE_DIM> {
+    StateVector::from_fn(|i, _| match i {
+        0..=2 => 0.03,
+        3..=5 => 0.015,
+        _ => 0.05,
+    })
+}
+
 impl Default for TrackerConfig {
     fn default() -> Self {
         Self {
@@ -186,7 +202,7 @@ impl Default for TrackerConfig {
             particles: FilterConfig::default(),
             annealing: AnnealingConfig::default(),
             sigma_smooth: default_sigma_smooth(),
-            sigma_exemplar: default_sigma_smooth() * 0.5,
+            sigma_exemplar: default_sigma_exemplar(),
             sigma_init: default_sigma_smooth(),
             blend: BlendConfig::default(),
             likelihood: LikelihoodParams {
