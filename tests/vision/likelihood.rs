@@ -565,8 +565,13 @@ fn the_extent_term_sizes_the_body_to_its_silhouette() {
         let drop_image = without.log_likelihood(&truth, &views, &mut Default::default())
             - without.log_likelihood(&x, &views, &mut Default::default());
         assert!((drop - drop_image - (t.extent - at_truth)).abs() < 1e-9);
-        // An image term: not among the body priors.
+        // An image term: not among the body priors, but outside eq. (16)'s SSDs.
         assert_eq!(with.body_penalty(&x), without.body_penalty(&x));
+        let besides = with.penalty_besides_ssd(&x, &views);
+        assert!((besides - with.body_penalty(&x) - t.extent).abs() < 1e-12);
+        // With `params()` (scale 1, unit weights) the rest is the SSDs' sum.
+        let rest = with.log_likelihood(&x, &views, &mut Default::default()) + besides;
+        assert!((rest + (t.edge + t.silhouette + t.uncovered)).abs() < 1e-9);
     }
     // Each side costs ½ (Δ/σ)², up to ½ max_z²; a side on the border only when the model stops
     // short of it.

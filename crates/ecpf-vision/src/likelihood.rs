@@ -117,12 +117,15 @@
 //! shadow under the feet, a limb lost in a real mask). On the built-in `walk` at the truth
 //! (weight 1), 10 cm nearer costs 1.3 and 10 cm further 0.5, where the other image terms
 //! together gain 0.1 and lose 0.8; the rendered mask's sides lie within 0.3 px of the
-//! cylinders' on average, its top 1.1 px below theirs. An image term, it counts per camera and in the fit the tracker judges a lost
-//! track by. On the nine held-apart takes weight 0.3 (`max_z` 6) took the sum of EC-PF's mean
-//! errors from 1 046 / 1 037 / 1 018 to 980 / 1 017 / 1 009 mm (particle seeds 0 / 1 / 2), and
-//! `walk` from 120 to 113 mm (pelvis depth 87 to 83 mm); `max_z` 3 gave 990 / 1 034 / 1 014,
-//! weight 0.15 gave 1 019, 0.5 1 013 and 1 1 002 (seed 0), and weight 3 155 mm on `walk`: the
-//! sharper the term, the harder it pulls a wrongly posed body to the right size.
+//! cylinders' on average, its top 1.1 px below theirs. An image term, it counts per camera.
+//! The tracker judges a lost track by the SSDs alone
+//! ([`ImageLikelihood::penalty_besides_ssd`]): counted there, the term's few units
+//! re-initialised seven tracks of the nine held-apart takes that had held without it. On those
+//! takes weight 0.3 (`max_z` 6) took the sum of EC-PF's mean errors from 1 046 / 1 037 /
+//! 1 018 to 980 / 1 017 / 1 009 mm (particle seeds 0 / 1 / 2, still counted in the lost test),
+//! and `walk` from 120 to 113 mm (pelvis depth 87 to 83 mm); `max_z` 3 gave 990 / 1 034 /
+//! 1 014, weight 0.15 gave 1 019, 0.5 1 013 and 1 1 002 (seed 0), and weight 3 155 mm on
+//! `walk`: the sharper the term, the harder it pulls a wrongly posed body to the right size.
 
 use ecpf_core::{
     BodyModel, BodyState, Camera, Joint, JointAnglePrior, Likelihood, Pt2, Pt3, Real, Segment,
@@ -787,6 +790,16 @@ impl ImageLikelihood {
     pub fn body_penalty(&self, state: &BodyState) -> Real {
         self.body_terms(state, &body_cylinders(&self.model, state))
             .body_sum()
+    }
+
+    /// What [`Likelihood::log_likelihood`] subtracts from `state`'s weight on `views` besides
+    /// eq. (16)'s scaled SSDs (edge, silhouette, uncovered): the body priors and the
+    /// silhouette-extent term. The tracker leaves it out when it judges whether the images
+    /// still fit, so that its threshold ([`crate::TrackerConfig::lost_log_likelihood`]) reads
+    /// on the SSDs' scale whichever optional terms are on.
+    pub fn penalty_besides_ssd(&self, state: &BodyState, views: &[ViewObservation]) -> Real {
+        let t = self.terms(state, views);
+        t.body_sum() + t.extent
     }
 
     fn body_terms(&self, state: &BodyState, cylinders: &[Cylinder]) -> LikelihoodTerms {

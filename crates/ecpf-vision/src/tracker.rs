@@ -28,10 +28,10 @@
 //!
 //! # Losing and finding the track
 //!
-//! When every particle's likelihood underflows, or the mean log-likelihood falls below
-//! [`TrackerConfig::lost_log_likelihood`] per camera, the track is lost: if the exemplar estimate of that
-//! frame is confident, the particles are re-initialised around it; otherwise the filter keeps
-//! its prediction and the frame is reported as without observation. Before the first
+//! When every particle's likelihood underflows, or the mean log-likelihood of the SSDs falls
+//! below [`TrackerConfig::lost_log_likelihood`] per camera, the track is lost: if the exemplar
+//! estimate of that frame is confident, the particles are re-initialised around it; otherwise
+//! the filter keeps its prediction and the frame is reported as without observation. Before the first
 //! initialisation (no `initial_pose`, no `--init gt`), frames wait for a confident exemplar
 //! estimate and produce no estimate.
 
@@ -108,7 +108,9 @@ pub struct TrackerConfig {
     /// Exemplar features (must match the exemplar set's).
     pub features: FeatureParams,
     /// Mean log-likelihood per camera below which the track counts as lost (the likelihood
-    /// sums its terms over the cameras, so the threshold is this times the camera count).
+    /// sums its terms over the cameras, so the threshold is this times the camera count). It
+    /// is read on eq. (16)'s scaled SSDs alone: the body priors and the silhouette-extent term
+    /// are left out ([`ImageLikelihood::penalty_besides_ssd`]).
     pub lost_log_likelihood: Real,
     /// Share in `[0, 1]` of the exemplar's root-translation move along camera 0's line of sight
     /// through the pelvis that EC-PF applies per [`TrackerConfig::trust_interval_s`] (the move
@@ -688,11 +690,14 @@ impl Tracker {
             Some(Filter::Apf(apf)) => apf.step(&self.likelihood, &self.views[..]).step,
             None => unreachable_filter()?,
         };
-        // The track is lost when the images no longer fit: the body priors are left out (the
-        // cloud is tight, so the estimate's stand for every particle's).
+        // The track is lost when the images no longer fit by the SSDs: the body priors and the
+        // extent term are left out (the cloud is tight, so the estimate's stand for every
+        // particle's).
         let lost_below = self.config.lost_log_likelihood * self.views.len().max(1) as Real;
-        let image_log_mean =
-            report.log_mean_likelihood + self.likelihood.body_penalty(&report.estimate);
+        let image_log_mean = report.log_mean_likelihood
+            + self
+                .likelihood
+                .penalty_besides_ssd(&report.estimate, &self.views[..]);
         let lost = report.degenerate || image_log_mean < lost_below;
         let mut estimate = report.estimate;
         if let (true, Some(e)) = (lost && confidence > 0.0 && !initialized, &exemplar) {
