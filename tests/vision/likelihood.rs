@@ -573,6 +573,39 @@ fn the_extent_term_sizes_the_body_to_its_silhouette() {
         let rest = with.log_likelihood(&x, &views, &mut Default::default()) + besides;
         assert!((rest + (t.edge + t.silhouette + t.uncovered)).abs() < 1e-9);
     }
+    // Through a lens with distortion the sides are mapped point by point, without one once:
+    // a negligible distortion gives the same term.
+    let iso = camera.camera_from_world();
+    let r = iso.rotation.to_rotation_matrix();
+    let m = r.matrix();
+    let lens = Camera::new(
+        "cam1",
+        camera.width_px(),
+        camera.height_px(),
+        *camera.intrinsics(),
+        ecpf_core::Distortion([1e-9, 0.0, 0.0, 0.0, 0.0]),
+        [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]),
+        [
+            iso.translation.vector.x,
+            iso.translation.vector.y,
+            iso.translation.vector.z,
+        ],
+    )
+    .unwrap();
+    assert!(!lens.distortion().is_zero());
+    let through_lens = ImageLikelihood::new(
+        model.clone(),
+        vec![lens],
+        LikelihoodParams { extent, ..params() },
+    )
+    .unwrap();
+    let mut off = truth;
+    off[ecpf_core::dof::ROOT_X] += 0.1;
+    let (a, b) = (
+        with.terms(&off, &views).extent,
+        through_lens.terms(&off, &views).extent,
+    );
+    assert!(a > 0.1 && (a - b).abs() < 1e-3 * a, "{a} {b}");
     // Each side costs ½ (Δ/σ)², up to ½ max_z²; a side on the border only when the model stops
     // short of it.
     let sides = PixelExtent {

@@ -962,7 +962,8 @@ impl ImageLikelihood {
         let mut terms = LikelihoodTerms {
             extent: observed_extent.map_or(0.0, |observed| {
                 if model_extent.top.is_finite() {
-                    p.extent.penalty(&model_extent, observed)
+                    p.extent
+                        .penalty(&pinhole.undistorted_to_pixels(model_extent), observed)
                 } else {
                     // Nothing of the body projects: every side misses by the most charged.
                     p.extent.weight * 2.0 * p.extent.max_z * p.extent.max_z
@@ -1004,7 +1005,9 @@ impl ImageLikelihood {
 /// Widens `extent` to the projections of the two end caps of a cylinder of `radius_m` between
 /// `a_cam` and `b_cam` (camera frame, both in front of the camera): each cap circle's
 /// extremes across the rows and the columns, taken at its centre's depth (the circle's own
-/// depth changes the projection by a share `radius / depth` of its size).
+/// depth changes the projection by a share `radius / depth` of its size). Through a distorting
+/// lens the extremes are mapped to pixels point by point; without one `extent` stays in
+/// normalised image coordinates, for [`Pinhole::undistorted_to_pixels`] to map once.
 fn extend_by_caps(
     extent: &mut PixelExtent,
     pinhole: &Pinhole,
@@ -1019,10 +1022,18 @@ fn extend_by_caps(
     let reach_x = radius_m * (1.0 - axis.x * axis.x).max(0.0).sqrt();
     let reach_y = radius_m * (1.0 - axis.y * axis.y).max(0.0).sqrt();
     for c in [a_cam, b_cam] {
-        let (x, y) = ((c.x / c.z) as f32, (c.y / c.z) as f32);
-        let (dx, dy) = ((reach_x / c.z) as f32, (reach_y / c.z) as f32);
+        let inv_z = 1.0 / c.z;
+        let (x, y) = (c.x * inv_z, c.y * inv_z);
+        let (dx, dy) = (reach_x * inv_z, reach_y * inv_z);
+        if pinhole.distortion.is_none() {
+            extent.top = extent.top.min(y - dy);
+            extent.bottom = extent.bottom.max(y + dy);
+            extent.left = extent.left.min(x - dx);
+            extent.right = extent.right.max(x + dx);
+            continue;
+        }
         for (u, v) in [(x, y - dy), (x, y + dy), (x - dx, y), (x + dx, y)] {
-            let (px, py) = pinhole.pixel(u, v);
+            let (px, py) = pinhole.pixel(u as f32, v as f32);
             let (px, py) = (Real::from(px), Real::from(py));
             extent.top = extent.top.min(py);
             extent.bottom = extent.bottom.max(py);
@@ -1078,6 +1089,27 @@ impl Pinhole {
             *o = [(p.x / p.z) as f32, (p.y / p.z) as f32];
         }
         Some(out)
+    }
+
+    /// An extent gathered in normalised image coordinates by [`extend_by_caps`] for a lens
+    /// without distortion, in pixels (the map is affine and increasing, so the sides stay
+    /// sides); through a distorting lens it is in pixels already and is returned as it is.
+    fn undistorted_to_pixels(&self, e: PixelExtent) -> PixelExtent {
+        if self.distortion.is_some() {
+            return e;
+        }
+        let (fx, fy, cx, cy) = (
+            Real::from(self.fx),
+            Real::from(self.fy),
+            Real::from(self.cx),
+            Real::from(self.cy),
+        );
+        PixelExtent {
+            top: fy * e.top + cy,
+            bottom: fy * e.bottom + cy,
+            left: fx * e.left + cx,
+            right: fx * e.right + cx,
+        }
     }
 
     /// The pixel of normalised image coordinates (distorted when the lens is).
