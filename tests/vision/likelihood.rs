@@ -195,6 +195,12 @@ fn room_likelihood(params: LikelihoodParams) -> ImageLikelihood {
     ImageLikelihood::new(BodyModel::default(), vec![room_camera()], params).unwrap()
 }
 
+/// Asserts that a likelihood with `bad` settings is refused with an error naming `field`.
+fn assert_refused(bad: LikelihoodParams, field: &str) {
+    let err = ImageLikelihood::new(BodyModel::default(), vec![room_camera()], bad).unwrap_err();
+    assert!(err.to_string().contains(field), "{field}: {err}");
+}
+
 /// The default body standing upright with the pelvis 0.9 m above the floor, and its view in
 /// [`room_camera`].
 fn standing_in_room() -> (BodyState, Vec<ViewObservation>) {
@@ -275,8 +281,7 @@ fn the_floor_prior_pins_the_depth_the_image_leaves_loose() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
-    assert!(err.to_string().contains("ground.sigma_below_m"), "{err}");
+    assert_refused(bad, "ground.sigma_below_m");
 }
 
 #[test]
@@ -332,8 +337,7 @@ fn the_stance_prior_keeps_the_leg_on_the_floor_straight() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(BodyModel::default(), vec![room_camera()], bad).unwrap_err();
-    assert!(err.to_string().contains("ground.leg_sigma_m"), "{err}");
+    assert_refused(bad, "ground.leg_sigma_m");
 }
 
 #[test]
@@ -386,11 +390,7 @@ fn the_posture_prior_lets_the_upper_arms_hang() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
-    assert!(
-        err.to_string().contains("posture.upper_arm_sigma_rad"),
-        "{err}"
-    );
+    assert_refused(bad, "posture.upper_arm_sigma_rad");
 }
 
 #[test]
@@ -450,8 +450,7 @@ fn the_heading_prior_turns_the_body_to_face_its_travel() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
-    assert!(err.to_string().contains("heading.sigma_rad"), "{err}");
+    assert_refused(bad, "heading.sigma_rad");
 }
 
 #[test]
@@ -521,8 +520,7 @@ fn the_joint_prior_penalises_poses_unlike_the_learned_ones() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
-    assert!(err.to_string().contains("joint_prior.floor_rad"), "{err}");
+    assert_refused(bad, "joint_prior.floor_rad");
 }
 
 #[test]
@@ -648,8 +646,7 @@ fn the_extent_term_sizes_the_body_to_its_silhouette() {
         },
         ..params()
     };
-    let err = ImageLikelihood::new(model, vec![camera], bad).unwrap_err();
-    assert!(err.to_string().contains("extent.sigma_px"), "{err}");
+    assert_refused(bad, "extent.sigma_px");
 }
 
 #[test]
