@@ -396,8 +396,6 @@ fn the_posture_prior_lets_the_upper_arms_hang() {
 #[test]
 fn the_heading_prior_turns_the_body_to_face_its_travel() {
     use ecpf_core::{Vec2, dof, facing_on_ground};
-    let model = BodyModel::default();
-    let camera = room_camera();
     let heading = ecpf_vision::HeadingParams {
         weight: 2.0,
         ..Default::default()
@@ -456,8 +454,6 @@ fn the_heading_prior_turns_the_body_to_face_its_travel() {
 #[test]
 fn the_joint_prior_penalises_poses_unlike_the_learned_ones() {
     use ecpf_core::{JointAnglePrior, dof};
-    let model = BodyModel::default();
-    let camera = room_camera();
     let joint_prior = ecpf_vision::JointPriorParams {
         weight: 2.0,
         ..Default::default()
