@@ -233,6 +233,25 @@ pub struct PixelExtent {
     pub right: Real,
 }
 
+impl PixelExtent {
+    /// The extent of no point: every side infinitely far inside, so the first
+    /// [`PixelExtent::include`] sets them all.
+    pub const EMPTY: Self = Self {
+        top: Real::INFINITY,
+        bottom: Real::NEG_INFINITY,
+        left: Real::INFINITY,
+        right: Real::NEG_INFINITY,
+    };
+
+    /// Widens the extent to hold the point `(x, y)`.
+    pub fn include(&mut self, x: Real, y: Real) {
+        self.top = self.top.min(y);
+        self.bottom = self.bottom.max(y);
+        self.left = self.left.min(x);
+        self.right = self.right.max(x);
+    }
+}
+
 /// The extent of a foreground mask: its outermost foreground rows and columns. A speck of
 /// noise moves a side as far as it lies; masks from the background model are cleaned of specks
 /// ([`crate::clean_mask_into`]), and [`ExtentParams::max_z`] bounds what a wrong side costs.
@@ -796,8 +815,12 @@ impl ImageLikelihood {
     /// eq. (16)'s scaled SSDs (edge, silhouette, uncovered): the body priors and the
     /// silhouette-extent term. The tracker leaves it out when it judges whether the images
     /// still fit, so that its threshold ([`crate::TrackerConfig::lost_log_likelihood`]) reads
-    /// on the SSDs' scale whichever optional terms are on.
+    /// on the SSDs' scale whichever optional terms are on. With the extent term on it projects
+    /// the body into every view (one evaluation's work); with it off only the body priors.
     pub fn penalty_besides_ssd(&self, state: &BodyState, views: &[ViewObservation]) -> Real {
+        if self.params.extent.weight == 0.0 {
+            return self.body_penalty(state);
+        }
         let t = self.terms(state, views);
         t.body_sum() + t.extent
     }
@@ -854,12 +877,7 @@ impl ImageLikelihood {
         let mut capsule_count = 0;
         let mask = view.foreground.as_ref();
         let observed_extent = view.extent.as_ref().filter(|_| p.extent.weight > 0.0);
-        let mut model_extent = PixelExtent {
-            top: Real::INFINITY,
-            bottom: Real::NEG_INFINITY,
-            left: Real::INFINITY,
-            right: Real::NEG_INFINITY,
-        };
+        let mut model_extent = PixelExtent::EMPTY;
         let uncovered_term =
             mask.is_some() && p.uncovered_weight > 0.0 && !view.grid.cells.is_empty();
         for cylinder in cylinders {
@@ -1025,20 +1043,13 @@ fn extend_by_caps(
         let inv_z = 1.0 / c.z;
         let (x, y) = (c.x * inv_z, c.y * inv_z);
         let (dx, dy) = (reach_x * inv_z, reach_y * inv_z);
-        if pinhole.distortion.is_none() {
-            extent.top = extent.top.min(y - dy);
-            extent.bottom = extent.bottom.max(y + dy);
-            extent.left = extent.left.min(x - dx);
-            extent.right = extent.right.max(x + dx);
-            continue;
-        }
         for (u, v) in [(x, y - dy), (x, y + dy), (x - dx, y), (x + dx, y)] {
-            let (px, py) = pinhole.pixel(u as f32, v as f32);
-            let (px, py) = (Real::from(px), Real::from(py));
-            extent.top = extent.top.min(py);
-            extent.bottom = extent.bottom.max(py);
-            extent.left = extent.left.min(px);
-            extent.right = extent.right.max(px);
+            if pinhole.distortion.is_none() {
+                extent.include(u, v);
+            } else {
+                let (px, py) = pinhole.pixel(u as f32, v as f32);
+                extent.include(Real::from(px), Real::from(py));
+            }
         }
     }
 }

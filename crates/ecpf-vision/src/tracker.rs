@@ -31,9 +31,9 @@
 //! When every particle's likelihood underflows, or the mean log-likelihood of the SSDs falls
 //! below [`TrackerConfig::lost_log_likelihood`] per camera, the track is lost: if the exemplar
 //! estimate of that frame is confident, the particles are re-initialised around it; otherwise
-//! the filter keeps its prediction and the frame is reported as without observation. Before the first
-//! initialisation (no `initial_pose`, no `--init gt`), frames wait for a confident exemplar
-//! estimate and produce no estimate.
+//! the filter keeps its prediction and the frame is reported as without observation. Before
+//! the first initialisation (no `initial_pose`, no `--init gt`), frames wait for a confident
+//! exemplar estimate and produce no estimate.
 
 use ecpf_core::{
     AnnealedParticleFilter, AnnealingConfig, BlendConfig, BodyModel, BodyState, Camera,
