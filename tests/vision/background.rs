@@ -288,6 +288,7 @@ fn cleanup_removes_speckle_joins_and_fills() {
         open_radius_px: 1,
         close_radius_px: 1,
         min_component_area_px: 50,
+        max_gap_to_largest: 0.0,
         fill_holes: true,
     };
     clean_mask_into(&mask, &params, &mut scratch, &mut out).unwrap();
@@ -317,10 +318,66 @@ fn cleanup_removes_speckle_joins_and_fills() {
         open_radius_px: 0,
         close_radius_px: 0,
         min_component_area_px: 0,
+        max_gap_to_largest: 0.0,
         fill_holes: false,
     };
     clean_mask_into(&mask, &off, &mut scratch, &mut out).unwrap();
     assert_eq!(out.get_pixel(5, 5)[0], 255);
+}
+
+#[test]
+fn components_far_from_the_largest_are_dropped_and_near_ones_kept() {
+    // A body 20 x 160 px, a foot split off 7 px under it (beyond what the closing bridges),
+    // and a lighting blob 31 px to its side (bigger than the minimum area): the default gap
+    // (5 % of the body's height, 8 px) keeps the foot and drops the blob; a gap of 0 keeps
+    // both.
+    let mut mask = GrayImage::new(120, 190);
+    let mut fill = |x0: u32, y0: u32, x1: u32, y1: u32| {
+        for y in y0..y1 {
+            for x in x0..x1 {
+                mask.put_pixel(x, y, Luma([255]));
+            }
+        }
+    };
+    fill(20, 10, 40, 170); // body
+    fill(22, 176, 34, 184); // foot
+    fill(70, 60, 95, 100); // blob
+    let mut out = GrayImage::new(120, 190);
+    let mut scratch = CleanupScratch::new();
+    let params = CleanupParams {
+        min_component_area_px: 20,
+        ..CleanupParams::default()
+    };
+    assert_eq!(params.max_gap_to_largest, 0.05);
+    clean_mask_into(&mask, &params, &mut scratch, &mut out).unwrap();
+    assert_eq!(out.get_pixel(30, 50)[0], 255, "body");
+    assert_eq!(out.get_pixel(28, 180)[0], 255, "foot 7 px away");
+    assert_eq!(out.get_pixel(80, 80)[0], 0, "blob 31 px away");
+    let keep_all = CleanupParams {
+        max_gap_to_largest: 0.0,
+        ..params
+    };
+    clean_mask_into(&mask, &keep_all, &mut scratch, &mut out).unwrap();
+    assert_eq!(out.get_pixel(80, 80)[0], 255, "gap 0 keeps every component");
+    // A gap of 0.2 (32 px) reaches the blob: it is kept whole.
+    let wide = CleanupParams {
+        max_gap_to_largest: 0.2,
+        ..params
+    };
+    clean_mask_into(&mask, &wide, &mut scratch, &mut out).unwrap();
+    assert_eq!(
+        out.get_pixel(93, 98)[0],
+        255,
+        "blob within 32 px, kept whole"
+    );
+    for bad in [-0.1, f32::NAN, f32::INFINITY] {
+        let bad = CleanupParams {
+            max_gap_to_largest: bad,
+            ..params
+        };
+        let err = clean_mask_into(&mask, &bad, &mut scratch, &mut out).unwrap_err();
+        assert!(err.to_string().contains("max_gap_to_largest"), "{err}");
+    }
 }
 
 /// `$ECPF_SHARED_DIR` if set, else `<repo>/../shared` (repo = `CARGO_MANIFEST_DIR/../..`).
@@ -701,6 +758,7 @@ proptest! {
             open_radius_px: open,
             close_radius_px: close,
             min_component_area_px: 0,
+            max_gap_to_largest: 0.0,
             fill_holes: false,
         };
         clean_mask_into(&mask, &only(r, 0), &mut scratch, &mut out).unwrap();

@@ -872,7 +872,7 @@ impl BackgroundModel {
 
 /// Parameters of [`clean_mask_into`]. Radii in pixels of the L1 (diamond) structuring element;
 /// 0 disables the step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CleanupParams {
     /// Opening radius, pixels (`0..=64`): removes speckle thinner than `2r + 1`. Default 1.
     pub open_radius_px: u32,
@@ -882,6 +882,13 @@ pub struct CleanupParams {
     /// Connected components (8-connectivity) with fewer pixels are dropped; 0 keeps all.
     /// Default 150 px.
     pub min_component_area_px: u32,
+    /// A component whose bounding box lies farther from the largest component's box than
+    /// this share of the largest's height is dropped: a lighting change, a shadow or a
+    /// reflection away from the person, which the likelihood would otherwise stretch a limb
+    /// to cover (and which would move the silhouette's extent). Parts of the person that the
+    /// subtraction splits off (a foot, a hand) lie within a few pixels and are kept. 0 keeps
+    /// every component. Default 0.1.
+    pub max_gap_to_largest: f32,
     /// Fill background regions not connected (4-connectivity) to the image border.
     /// Default true.
     pub fill_holes: bool,
@@ -893,17 +900,29 @@ impl Default for CleanupParams {
             open_radius_px: 1,
             close_radius_px: 2,
             min_component_area_px: 150,
+            max_gap_to_largest: 0.05,
             fill_holes: true,
         }
     }
 }
 
-/// Reusable work memory of [`clean_mask_into`] (a pixel queue and a mask-sized byte buffer);
-/// grows to the largest mask seen and is then reused without allocating.
+/// Reusable work memory of [`clean_mask_into`] (a pixel queue, a mask-sized byte buffer and the
+/// list of components); grows to the largest mask seen and is then reused without allocating.
 #[derive(Debug, Clone, Default)]
 pub struct CleanupScratch {
     queue: Vec<u32>,
+    frontier: Vec<u32>,
+    next_frontier: Vec<u32>,
     tmp: Vec<u8>,
+    components: Vec<Component>,
+}
+
+/// One kept connected component: a pixel of it, its size and its height.
+#[derive(Debug, Clone, Copy)]
+struct Component {
+    seed: usize,
+    area: usize,
+    height: usize,
 }
 
 impl CleanupScratch {
@@ -917,7 +936,8 @@ const MAX_MORPH_RADIUS: u32 = 64;
 
 /// Cleans a binary mask (any value > 0 = foreground) into `out` (0/255): opening (speckle),
 /// closing (joins limbs), removal of 8-connected components smaller than
-/// `min_component_area_px`, then optional hole filling, in that order. Erosion and dilation by
+/// `min_component_area_px` and of those farther than `max_gap_to_largest` from the largest,
+/// then optional hole filling, in that order. Erosion and dilation by
 /// the L1 ball (diamond) of radius `r` are `r` iterations of the 4-neighbour cross, each a
 /// vectorisable min/max over rows, O(pixels · r); pixels outside the image count neither as
 /// foreground nor as background (the result equals `imageproc::morphology::open`/`close` with
@@ -925,7 +945,8 @@ const MAX_MORPH_RADIUS: u32 = 64;
 ///
 /// # Errors
 /// [`VisionError::DimensionMismatch`] if `out` differs in size from `mask`;
-/// [`VisionError::InvalidParameter`] for a radius above 64.
+/// [`VisionError::InvalidParameter`] for a radius above 64 or a negative or non-finite
+/// `max_gap_to_largest`.
 pub fn clean_mask_into(
     mask: &GrayImage,
     params: &CleanupParams,
@@ -945,6 +966,13 @@ pub fn clean_mask_into(
             });
         }
     }
+    if !(params.max_gap_to_largest.is_finite() && params.max_gap_to_largest >= 0.0) {
+        return Err(VisionError::InvalidParameter {
+            name: "max_gap_to_largest",
+            value: params.max_gap_to_largest.to_string(),
+            expected: "a finite share >= 0 of the largest component's height",
+        });
+    }
     for (o, m) in out.iter_mut().zip(mask.iter()) {
         *o = if *m > 0 { 255 } else { 0 };
     }
@@ -958,8 +986,15 @@ pub fn clean_mask_into(
     morph(buf, &mut scratch.tmp, w, h, r_open, Morph::Dilate);
     morph(buf, &mut scratch.tmp, w, h, r_close, Morph::Dilate);
     morph(buf, &mut scratch.tmp, w, h, r_close, Morph::Erode);
-    if params.min_component_area_px > 1 {
-        remove_small_components(buf, w, h, params.min_component_area_px as usize, scratch);
+    if params.min_component_area_px > 1 || params.max_gap_to_largest > 0.0 {
+        filter_components(
+            buf,
+            w,
+            h,
+            params.min_component_area_px as usize,
+            params.max_gap_to_largest,
+            scratch,
+        );
     }
     if params.fill_holes {
         fill_holes(buf, w, h, scratch);
@@ -1034,53 +1069,138 @@ fn check_same_size(what: &'static str, a: &GrayImage, b: &GrayImage) -> Result<(
 /// Marks used by the flood fills in a 0/255 buffer.
 const UNSEEN_FG: u8 = 255;
 const KEPT_FG: u8 = 254;
+const NEAR_FG: u8 = 253;
 const REACHED_BG: u8 = 1;
 
-/// Breadth-first 8-connected labelling using the buffer itself as the visited map; each
-/// component's pixels are the queue segment it filled, so small ones are erased in place.
-fn remove_small_components(
+/// Breadth-first 8-connected labelling using the buffer itself as the visited map: each
+/// component's pixels are the queue it filled, so small ones are erased in place; then, with
+/// `max_gap_to_largest > 0`, the components too far from the largest are erased too.
+fn filter_components(
     buf: &mut [u8],
     w: usize,
     h: usize,
     min_area: usize,
+    max_gap_to_largest: f32,
     scratch: &mut CleanupScratch,
 ) {
-    let q = &mut scratch.queue;
+    let CleanupScratch {
+        queue,
+        frontier,
+        next_frontier: next,
+        tmp: reached,
+        components,
+    } = scratch;
+    components.clear();
     for seed in 0..buf.len() {
         if buf[seed] != UNSEEN_FG {
             continue;
         }
-        q.clear();
-        buf[seed] = KEPT_FG;
-        q.push(seed as u32);
-        let mut head = 0;
-        while head < q.len() {
-            let i = q[head] as usize;
-            head += 1;
-            let (x, y) = (i % w, i / w);
-            let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let (y0, y1) = (y.saturating_sub(1), (y + 1).min(h - 1));
-            for ny in y0..=y1 {
-                let rowi = ny * w;
-                for nx in x0..=x1 {
-                    let j = rowi + nx;
-                    if buf[j] == UNSEEN_FG {
-                        buf[j] = KEPT_FG;
-                        q.push(j as u32);
+        let c = flood(buf, w, h, seed, UNSEEN_FG, KEPT_FG, queue);
+        if c.area < min_area {
+            for &i in queue.iter() {
+                buf[i as usize] = 0;
+            }
+        } else {
+            components.push(c);
+        }
+    }
+    let largest = components.iter().copied().max_by_key(|c| c.area);
+    if let (true, Some(largest)) = (max_gap_to_largest > 0.0 && components.len() > 1, largest) {
+        // Rings of 8-neighbours grown out of the largest component, one pixel of Chebyshev
+        // distance each: a component that a ring reaches is kept whole (it does not grow
+        // rings itself), the others are dropped.
+        let rings = (max_gap_to_largest * largest.height as f32).ceil() as usize;
+        flood(buf, w, h, largest.seed, KEPT_FG, NEAR_FG, queue);
+        reached.clear();
+        reached.resize(buf.len(), 0);
+        frontier.clear();
+        for &i in queue.iter() {
+            reached[i as usize] = 1;
+            frontier.push(i);
+        }
+        for _ in 0..rings {
+            next.clear();
+            for &i in frontier.iter() {
+                for_each_neighbour(i as usize, w, h, |j| {
+                    if reached[j] != 0 {
+                        return;
                     }
-                }
+                    reached[j] = 1;
+                    if buf[j] == KEPT_FG {
+                        flood(buf, w, h, j, KEPT_FG, NEAR_FG, queue);
+                        for &k in queue.iter() {
+                            reached[k as usize] = 1;
+                        }
+                    } else {
+                        next.push(j as u32);
+                    }
+                });
+            }
+            std::mem::swap(frontier, next);
+            if frontier.is_empty() {
+                break;
             }
         }
-        if q.len() < min_area {
-            for &i in q.iter() {
-                buf[i as usize] = 0;
+        for p in buf.iter_mut() {
+            if *p == KEPT_FG {
+                *p = 0;
             }
         }
     }
     for p in buf.iter_mut() {
-        if *p == KEPT_FG {
+        if *p == KEPT_FG || *p == NEAR_FG {
             *p = 255;
         }
+    }
+}
+
+/// Calls `f` with the index of every 8-neighbour of pixel `i` inside the `w × h` image.
+fn for_each_neighbour(i: usize, w: usize, h: usize, mut f: impl FnMut(usize)) {
+    let (x, y) = (i % w, i / w);
+    let (x0, x1) = (x.saturating_sub(1), (x + 1).min(w - 1));
+    let (y0, y1) = (y.saturating_sub(1), (y + 1).min(h - 1));
+    for ny in y0..=y1 {
+        for nx in x0..=x1 {
+            let j = ny * w + nx;
+            if j != i {
+                f(j);
+            }
+        }
+    }
+}
+
+/// Sets the 8-connected region of pixels equal to `from` around `seed` (one of them) to `to`;
+/// leaves the region's pixels in `queue` and returns its size and height.
+fn flood(
+    buf: &mut [u8],
+    w: usize,
+    h: usize,
+    seed: usize,
+    from: u8,
+    to: u8,
+    queue: &mut Vec<u32>,
+) -> Component {
+    queue.clear();
+    buf[seed] = to;
+    queue.push(seed as u32);
+    let (mut y0, mut y1) = (seed / w, seed / w);
+    let mut head = 0;
+    while head < queue.len() {
+        let i = queue[head] as usize;
+        head += 1;
+        let y = i / w;
+        (y0, y1) = (y0.min(y), y1.max(y));
+        for_each_neighbour(i, w, h, |j| {
+            if buf[j] == from {
+                buf[j] = to;
+                queue.push(j as u32);
+            }
+        });
+    }
+    Component {
+        seed,
+        area: queue.len(),
+        height: y1 - y0 + 1,
     }
 }
 
