@@ -232,3 +232,34 @@ fn every_weight_underflowing_gives_no_nan() {
         assert_eq!(summary.estimated, 70, "{filter:?}");
     }
 }
+
+#[test]
+fn a_lost_track_is_replaced_only_by_a_reading_that_fits_better() {
+    // At a threshold of 0 nearly every frame counts as lost (the SSDs' log-likelihood is never
+    // positive), as on footage whose silhouettes fit nothing well. Re-initialising each of
+    // them to the exemplar estimate would throw the track away frame after frame; the tracker
+    // replaces it only where the exemplar reading fits the frame better, and so keeps close to
+    // the clean run's accuracy.
+    let (clean, _) = run(None, FilterKind::Ecpf, TrackerConfig::default());
+    let config = TrackerConfig {
+        lost_log_likelihood: 0.0,
+        ..TrackerConfig::default()
+    };
+    let (summary, _) = run(None, FilterKind::Ecpf, config);
+    let (all, clean_mean) = (mean_over(&summary, 1..=70), mean_over(&clean, 1..=70));
+    eprintln!(
+        "threshold 0: {} frames unobserved, re-initialised on {:?}, {all:.0} mm (clean {clean_mean:.0} mm)",
+        summary.unobserved.len(),
+        summary.initialized
+    );
+    assert!(summary.unobserved.len() >= 60, "{:?}", summary.unobserved);
+    assert!(
+        summary.initialized.len() <= 35,
+        "re-initialised on {:?}",
+        summary.initialized
+    );
+    assert!(
+        all <= 1.25 * clean_mean + 20.0,
+        "{all:.0} mm against {clean_mean:.0} mm clean"
+    );
+}

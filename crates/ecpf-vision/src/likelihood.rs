@@ -635,6 +635,28 @@ impl LikelihoodTerms {
     fn body_sum(&self) -> Real {
         self.ground + self.stance + self.posture + self.heading + self.joint
     }
+
+    /// Eq. (16)'s part: `−scale · (w_e SSD_e + w_s SSD_s + w_u uncovered)` with `params`'
+    /// scale and weights; how well the images fit, on the scale of
+    /// [`crate::TrackerConfig::lost_log_likelihood`].
+    pub fn ssd_log_likelihood(&self, params: &LikelihoodParams) -> Real {
+        -params.scale
+            * (params.edge_weight * self.edge
+                + params.silhouette_weight * self.silhouette
+                + params.uncovered_weight * self.uncovered)
+    }
+
+    /// What the log-likelihood subtracts besides [`LikelihoodTerms::ssd_log_likelihood`]: the
+    /// silhouette-extent term and the body priors.
+    pub fn penalty_besides_ssd(&self) -> Real {
+        self.extent + self.body_sum()
+    }
+
+    /// The log-likelihood these terms give with `params`' scale and weights:
+    /// [`LikelihoodTerms::ssd_log_likelihood`] less [`LikelihoodTerms::penalty_besides_ssd`].
+    pub fn log_likelihood(&self, params: &LikelihoodParams) -> Real {
+        self.ssd_log_likelihood(params) - self.penalty_besides_ssd()
+    }
 }
 
 /// The §4.3 likelihood over one or more calibrated cameras. It implements
@@ -821,8 +843,7 @@ impl ImageLikelihood {
         if self.params.extent.weight == 0.0 {
             return self.body_penalty(state);
         }
-        let t = self.terms(state, views);
-        t.body_sum() + t.extent
+        self.terms(state, views).penalty_besides_ssd()
     }
 
     fn body_terms(&self, state: &BodyState, cylinders: &[Cylinder]) -> LikelihoodTerms {
@@ -1159,13 +1180,7 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
         views: &[ViewObservation],
         scratch: &mut LikelihoodScratch,
     ) -> Real {
-        let t = self.terms_with(state, views, scratch);
-        let p = &self.params;
-        -p.scale
-            * (p.edge_weight * t.edge
-                + p.silhouette_weight * t.silhouette
-                + p.uncovered_weight * t.uncovered)
-            - t.extent
-            - t.body_sum()
+        self.terms_with(state, views, scratch)
+            .log_likelihood(&self.params)
     }
 }

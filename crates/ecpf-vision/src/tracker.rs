@@ -29,11 +29,16 @@
 //! # Losing and finding the track
 //!
 //! When every particle's likelihood underflows, or the mean log-likelihood of the SSDs falls
-//! below [`TrackerConfig::lost_log_likelihood`] per camera, the track is lost: if the exemplar
-//! estimate of that frame is confident, the particles are re-initialised around it; otherwise
-//! the filter keeps its prediction and the frame is reported as without observation. Before
-//! the first initialisation (no `initial_pose`, no `--init gt`), frames wait for a confident
-//! exemplar estimate and produce no estimate.
+//! below [`TrackerConfig::lost_log_likelihood`] per camera, the track is lost and the frame is
+//! reported as without observation. The particles are re-initialised around the frame's
+//! exemplar estimate when it is confident and, unless every likelihood underflowed, fits the
+//! frame better by the SSDs ([`crate::LikelihoodTerms::ssd_log_likelihood`]) than the filter's
+//! estimate does; otherwise the filter keeps its track, so that a stretch of poor
+//! silhouettes (real footage) does not replace it with exemplar readings that fit no better.
+//! The test's evaluations (the estimate's terms with the extent term on, and the two fits
+//! compared) count in the frame's `likelihood_evaluations`. Before the first initialisation
+//! (no `initial_pose`, no `--init gt`), frames wait for a confident exemplar estimate and
+//! produce no estimate.
 
 use ecpf_core::{
     AnnealedParticleFilter, AnnealingConfig, BlendConfig, BodyModel, BodyState, Camera,
@@ -698,13 +703,24 @@ impl Tracker {
             + self
                 .likelihood
                 .penalty_besides_ssd(&report.estimate, &self.views[..]);
+        let mut lost_test_evaluations = usize::from(self.likelihood.params().extent.weight > 0.0);
         let lost = report.degenerate || image_log_mean < lost_below;
         let mut estimate = report.estimate;
         if let (true, Some(e)) = (lost && confidence > 0.0 && !initialized, &exemplar) {
-            let state = e.state;
-            self.initialize(&state)?;
-            initialized = true;
-            estimate = state;
+            // Re-initialise only on a better reading of the frame: where the images fit
+            // nothing well (a poor silhouette), the track is kept.
+            let fit = |state: &BodyState| {
+                self.likelihood
+                    .terms(state, &self.views[..])
+                    .ssd_log_likelihood(self.likelihood.params())
+            };
+            lost_test_evaluations += 2;
+            if report.degenerate || fit(&e.state) > fit(&report.estimate) {
+                let state = e.state;
+                self.initialize(&state)?;
+                initialized = true;
+                estimate = state;
+            }
         }
         self.before_previous = self.previous;
         self.previous = estimate;
@@ -724,7 +740,7 @@ impl Tracker {
             confidence,
             observed: !lost,
             initialized,
-            likelihood_evaluations: report.likelihood_evaluations + judged,
+            likelihood_evaluations: report.likelihood_evaluations + judged + lost_test_evaluations,
             log_mean_likelihood: report.log_mean_likelihood,
             times,
         })
