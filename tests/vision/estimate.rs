@@ -76,6 +76,17 @@ fn training_set(raster: &Rasterizer, model: &BodyModel, features: &FeatureParams
     ExemplarSet::new(features.shape_context, exemplars).unwrap()
 }
 
+/// Held apart from [`training_set`]: phases and headings between the training grid's, and
+/// displaced positions: `(phase in cycles, heading in degrees, x, y in m)`.
+const HELD_APART_POSES: [(Real, Real, Real, Real); 6] = [
+    (0.04, 15.0, 0.4, 0.3),
+    (0.21, 75.0, -0.5, -0.2),
+    (0.37, 135.0, 0.2, 0.6),
+    (0.54, 195.0, -0.3, 0.1),
+    (0.71, 255.0, 0.6, -0.4),
+    (0.87, 315.0, 0.0, 0.0),
+];
+
 #[test]
 fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
     let model = BodyModel::default();
@@ -108,18 +119,7 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
     let mut tracked_errors = Vec::new();
     let mut costs = Vec::new();
     let mut turned_round_by_nearness = 0;
-    // Held apart: phases and headings between the training grid's, and displaced positions.
-    for (i, &(phase, heading_deg, x, y)) in [
-        (0.04, 15.0_f64, 0.4, 0.3),
-        (0.21, 75.0, -0.5, -0.2),
-        (0.37, 135.0, 0.2, 0.6),
-        (0.54, 195.0, -0.3, 0.1),
-        (0.71, 255.0, 0.6, -0.4),
-        (0.87, 315.0, 0.0, 0.0),
-    ]
-    .iter()
-    .enumerate()
-    {
+    for (i, &(phase, heading_deg, x, y)) in HELD_APART_POSES.iter().enumerate() {
         let truth = gait_pose(phase, heading_deg.to_radians(), x, y);
         raster
             .render_body_into(&model, &truth, &mut buffers)
@@ -482,4 +482,90 @@ fn a_match_seen_from_higher_up_and_its_mirror_stand_as_upright_as_the_truth() {
             "ankle depth error {depth_error_mm:.0} mm"
         );
     }
+}
+
+/// `camera` turned upside down about its optical axis: the same view with every pixel at
+/// `(w − 1 − x, h − 1 − y)`.
+fn upside_down(camera: &Camera) -> Camera {
+    let flip = ecpf_core::Rot3::from_axis_angle(&ecpf_core::Vec3::z_axis(), std::f64::consts::PI);
+    let pose = camera.camera_from_world();
+    let rotation = (flip * pose.rotation).to_rotation_matrix().into_inner();
+    let translation = flip * pose.translation.vector;
+    let k = camera.intrinsics();
+    let (w, h) = (camera.width_px(), camera.height_px());
+    Camera::new(
+        "upside down",
+        w,
+        h,
+        Intrinsics {
+            cx: (w - 1) as Real - k.cx,
+            cy: (h - 1) as Real - k.cy,
+            ..*k
+        },
+        ecpf_core::Distortion::default(),
+        std::array::from_fn(|r| std::array::from_fn(|c| rotation[(r, c)])),
+        translation.into(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_camera_mounted_upside_down_gives_the_upright_camera_s_estimate() {
+    // The exemplars are rendered by upright cameras; a frame from a camera turned 180° about
+    // its axis (a ceiling mount, a rig on its side) shows the person head down. The estimator
+    // turns the frame's shape upright by the calibration before matching and turns the joints
+    // back, so the estimate is as good as the upright camera's.
+    let model = BodyModel::default();
+    let cam = camera();
+    let flipped = upside_down(&cam);
+    let centre = ecpf_core::Pt2::new(322.0, 242.0);
+    assert!(ecpf_vision::upright_turn_rad(&cam, &centre).abs() < 0.05);
+    let turn = ecpf_vision::upright_turn_rad(&flipped, &centre);
+    assert!((turn.abs() - std::f64::consts::PI).abs() < 0.05, "{turn}");
+    let raster = Rasterizer::new(cam.clone());
+    let features = FeatureParams::default();
+    let set = training_set(&raster, &model, &features);
+    let mut estimator = PoseEstimator::new(
+        ExemplarMatcher::new(set, MatchParams::default()).unwrap(),
+        model.clone(),
+        features,
+    );
+    let mut fallback = BodyState::zeros();
+    fallback[dof::ROOT_Z] = 0.9;
+    let (mut upright_sum, mut flipped_sum) = (0.0, 0.0);
+    for (i, &(phase, heading_deg, x, y)) in HELD_APART_POSES.iter().enumerate() {
+        let truth = gait_pose(phase, heading_deg.to_radians(), x, y);
+        let mut error_mm = |camera: &Camera, seed: u64| {
+            let (mut gray, mask) = render_frame(camera, &model, &truth);
+            // Sensor noise (±3 gray levels): noise-free renders of the exemplars' own
+            // pipeline would favour the upright frame's edge pixels.
+            let mut state = seed;
+            for p in gray.iter_mut() {
+                state = ecpf_core::rng::splitmix64(state);
+                *p = (i32::from(*p) + (state % 7) as i32 - 3).clamp(0, 255) as u8;
+            }
+            let est = estimator
+                .estimate(&gray, Some(&mask), camera, &fallback, Some(&truth.into()))
+                .unwrap()
+                .expect("an estimate");
+            model.joint_error_mm(&est.state, &truth)
+        };
+        let (a, b) = (
+            error_mm(&cam, 2 * i as u64),
+            error_mm(&flipped, 2 * i as u64 + 1),
+        );
+        eprintln!("pose {i}: upright {a:.0} mm, upside down {b:.0} mm");
+        upright_sum += a;
+        flipped_sum += b;
+    }
+    let n = HELD_APART_POSES.len() as Real;
+    let (upright, flipped) = (upright_sum / n, flipped_sum / n);
+    eprintln!("mean: upright {upright:.0} mm, upside down {flipped:.0} mm");
+    // Measured: upright 90 mm, upside down 102 mm (the per-pose errors move by tens of mm
+    // with the noise, either way); matched head down as it is, the shape gave 780-1 540 mm.
+    // 150 mm separates working from failing, as for the held-apart poses above.
+    assert!(
+        flipped < 150.0,
+        "upside down {flipped:.0} mm against upright {upright:.0} mm"
+    );
 }

@@ -91,6 +91,47 @@ pub fn shape_features_into(
     scratch: &mut FeatureScratch,
     out: &mut ShapeFeatures,
 ) -> Result<()> {
+    shape_features_turned_into(gray, mask, None, params, scratch, out)
+}
+
+/// A turn of the image plane: by `angle_rad` about `centre_px` (+x towards +y, i.e.
+/// clockwise on screen, positive).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImageTurn {
+    /// The fixed point, px.
+    pub centre_px: Pt2,
+    /// The angle, rad.
+    pub angle_rad: Real,
+}
+
+impl ImageTurn {
+    /// `p` turned.
+    pub fn apply(&self, p: &Pt2) -> Pt2 {
+        let (sin, cos) = self.angle_rad.sin_cos();
+        turn_about(p, &self.centre_px, sin, cos)
+    }
+
+    /// The opposite turn.
+    pub fn inverse(&self) -> Self {
+        Self {
+            angle_rad: -self.angle_rad,
+            ..*self
+        }
+    }
+}
+
+/// [`shape_features_into`] on the image turned by `turn` (the frame of a rolled camera seen
+/// upright): the edge pixels and their tangents are turned before they are sampled, in the
+/// turned image's row order, so the points are those the turned image itself would give, up
+/// to the pixel grid.
+pub fn shape_features_turned_into(
+    gray: &GrayImage,
+    mask: Option<&GrayImage>,
+    turn: Option<&ImageTurn>,
+    params: &FeatureParams,
+    scratch: &mut FeatureScratch,
+    out: &mut ShapeFeatures,
+) -> Result<()> {
     if scratch.edge_image.dimensions() != gray.dimensions() {
         scratch.edge_image = GrayImage::new(gray.width(), gray.height());
     }
@@ -137,6 +178,27 @@ pub fn shape_features_into(
             what: "edges on the person",
         });
     }
+    if let Some(turn) = turn {
+        let (sin, cos) = turn.angle_rad.sin_cos();
+        for p in &mut scratch.pixels {
+            let turned = turn_about(
+                &Pt2::new(p.x_px.into(), p.y_px.into()),
+                &turn.centre_px,
+                sin,
+                cos,
+            );
+            let (tx, ty) = (Real::from(p.tangent_x), Real::from(p.tangent_y));
+            p.x_px = turned.x as f32;
+            p.y_px = turned.y as f32;
+            p.tangent_x = (cos * tx - sin * ty) as f32;
+            p.tangent_y = (sin * tx + cos * ty) as f32;
+        }
+        scratch.pixels.sort_by(|a, b| {
+            (a.y_px.round(), a.x_px)
+                .partial_cmp(&(b.y_px.round(), b.x_px))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+    }
     sample_edge_points_with(
         &scratch.pixels,
         params.sample_count,
@@ -148,6 +210,15 @@ pub fn shape_features_into(
         &params.shape_context,
         &mut scratch.contexts,
         &mut out.contexts,
+    )
+}
+
+/// `p` turned about `centre` by the angle whose sine and cosine are given (+x towards +y).
+fn turn_about(p: &Pt2, centre: &Pt2, sin: Real, cos: Real) -> Pt2 {
+    let d = p - centre;
+    Pt2::new(
+        centre.x + cos * d.x - sin * d.y,
+        centre.y + sin * d.x + cos * d.y,
     )
 }
 

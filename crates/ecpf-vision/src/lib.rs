@@ -21,8 +21,8 @@ pub use background::*;
 pub use edges::*;
 pub use error::{Result, VisionError};
 pub use estimate::{
-    ExemplarMatch, ExemplarMatcher, FeatureParams, FeatureScratch, MatchParams, ShapeFeatures,
-    shape_features_into,
+    ExemplarMatch, ExemplarMatcher, FeatureParams, FeatureScratch, ImageTurn, MatchParams,
+    ShapeFeatures, shape_features_into, shape_features_turned_into,
 };
 pub use exemplar::{
     EXEMPLAR_FORMAT_VERSION, EXEMPLAR_MAGIC, Exemplar, ExemplarSet, ExemplarView,
@@ -36,8 +36,8 @@ pub use likelihood::{
 pub use points::EdgePoint;
 pub use pose::{
     DEFAULT_PRIOR_COST_TOLERANCE, EXEMPLAR_BONE_DEPTH_SIGMA_M, GROUND_AGREEMENT, PoseEstimate,
-    PoseEstimator, PosePrior, SCALE_AGREEMENT, STANCE_HEIGHT_M, TRANSFER_SIGMA_PX, TRAVEL_MARGIN,
-    render_exemplar, root_aligned_distance,
+    PoseEstimator, PosePrior, ROLL_TOLERANCE_RAD, SCALE_AGREEMENT, STANCE_HEIGHT_M,
+    TRANSFER_SIGMA_PX, TRAVEL_MARGIN, render_exemplar, root_aligned_distance, upright_turn_rad,
 };
 pub use raster::{
     ContourLines, Cylinder, DEFAULT_SEGMENT_COLORS, NO_SEGMENT, Rasterizer, RayTable,

@@ -75,6 +75,18 @@
 //! the line of sight, where the readings face alike, or no travel) nearness decides. This
 //! assumes forward locomotion; a subject walking backwards should be tracked without it
 //! (`travel` off in the tracker's settings).
+//!
+//! # Rolled cameras
+//!
+//! The exemplars are rendered by upright cameras, and shape contexts are not invariant to a
+//! turn of the image. A camera mounted on its side or upside down (ceiling rigs: PARSEC's
+//! bodytrack cameras are rolled by 92–163°) shows the person turned, and its frames would
+//! match nothing. The calibration says where the world's vertical points in the image at the
+//! silhouette ([`upright_turn_rad`]); when that is more than [`ROLL_TOLERANCE_RAD`] from the
+//! image's up, the frame's edge pixels are turned upright before they are sampled
+//! ([`crate::shape_features_turned_into`]) and the matched joints are turned back, so
+//! everything after the match (the lift, the depths, the floor) works in the camera's own
+//! image.
 
 use ecpf_core::lift::{
     DepthPrior, ScaleChoice, depth_orders, lift_joints_with_prior, mirror_interpretation,
@@ -82,10 +94,11 @@ use ecpf_core::lift::{
 use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
 use image::{GrayImage, Rgb, RgbImage};
 
+use crate::background::foreground_bounds;
 use crate::error::{Result, VisionError};
 use crate::estimate::{
-    ExemplarMatch, ExemplarMatcher, FeatureParams, FeatureScratch, ShapeFeatures,
-    shape_features_into,
+    ExemplarMatch, ExemplarMatcher, FeatureParams, FeatureScratch, ImageTurn, ShapeFeatures,
+    shape_features_into, shape_features_turned_into,
 };
 use crate::exemplar::{Exemplar, ExemplarView};
 use crate::raster::{DEFAULT_SEGMENT_COLORS, Rasterizer, RenderBuffers};
@@ -233,6 +246,31 @@ pub const DEFAULT_PRIOR_COST_TOLERANCE: Real = 0.15;
 /// reached when the travel is about 30° off the image plane.
 pub const TRAVEL_MARGIN: Real = 0.5;
 
+/// The exemplars are rendered by upright cameras. When the world's vertical, at the person in
+/// the frame, points more than this far from the image's up (a camera mounted on its side or
+/// upside down), the frame's features are turned upright before matching and the matched
+/// joints turned back, rad (10°). Upright cameras tilt the vertical by a few degrees towards
+/// the image's edges (perspective), which the exemplars' own views cover.
+pub const ROLL_TOLERANCE_RAD: Real = std::f64::consts::PI / 18.0;
+
+/// The angle that turns the image direction of the world's vertical (+z) at `pixel` of
+/// `camera` to the image's up (−y), in `(−π, π]` (+x towards +y positive); 0 where the
+/// vertical has no direction in the image (looking straight down or up).
+pub fn upright_turn_rad(camera: &Camera, pixel: &Pt2) -> Real {
+    let (u, v) = camera.undistort_pixel(pixel);
+    let up_in_camera = camera.camera_from_world().rotation * Vec3::z();
+    let k = camera.intrinsics();
+    // The derivative of the projection along the vertical, whatever the depth on the ray.
+    let up_px = Vec2::new(
+        k.fx * (up_in_camera.x - u * up_in_camera.z),
+        k.fy * (up_in_camera.y - v * up_in_camera.z),
+    );
+    if up_px.norm() < 1e-9 {
+        return 0.0;
+    }
+    ecpf_core::wrap_angle(-std::f64::consts::FRAC_PI_2 - up_px.y.atan2(up_px.x))
+}
+
 /// What is known of the pose before a frame is estimated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PosePrior {
@@ -352,9 +390,23 @@ impl PoseEstimator {
         fallback: &BodyState,
         prior: Option<&PosePrior>,
     ) -> Result<Option<PoseEstimate>> {
-        match shape_features_into(
+        // Exemplars are upright: the frame of a rolled camera is matched turned upright (about
+        // the silhouette's centre), and the matched joints are turned back.
+        let centre = mask
+            .and_then(|m| foreground_bounds(m.as_raw(), m.width() as usize, m.height() as usize))
+            .map_or(
+                Pt2::new(0.5 * gray.width() as Real, 0.5 * gray.height() as Real),
+                |(x0, y0, x1, y1)| Pt2::new(0.5 * (x0 + x1) as Real, 0.5 * (y0 + y1) as Real),
+            );
+        let turn = Some(ImageTurn {
+            centre_px: centre,
+            angle_rad: upright_turn_rad(camera, &centre),
+        })
+        .filter(|t| t.angle_rad.abs() > ROLL_TOLERANCE_RAD);
+        match shape_features_turned_into(
             gray,
             mask,
+            turn.as_ref(),
             &self.features,
             &mut self.scratch,
             &mut self.frame,
@@ -365,6 +417,13 @@ impl PoseEstimator {
         }
         self.matcher
             .matches_into(&self.frame, &mut self.candidates)?;
+        if let Some(back) = turn.map(|t| t.inverse()) {
+            for m in &mut self.candidates {
+                for p in &mut m.joints_px {
+                    *p = back.apply(p);
+                }
+            }
+        }
         let Some(best_cost) = self.candidates.first().map(|m| m.cost) else {
             return Ok(None);
         };
