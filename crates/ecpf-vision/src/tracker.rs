@@ -714,8 +714,11 @@ impl Tracker {
                     .terms(state, &self.views[..])
                     .ssd_log_likelihood(self.likelihood.params())
             };
-            lost_test_evaluations += 2;
-            if report.degenerate || fit(&e.state) > fit(&report.estimate) {
+            let better = report.degenerate || {
+                lost_test_evaluations += 2;
+                fit(&e.state) > fit(&report.estimate)
+            };
+            if better {
                 let state = e.state;
                 self.initialize(&state)?;
                 initialized = true;
