@@ -229,7 +229,19 @@ fn smoothing_writes_its_own_folder_and_leaves_the_filter_as_it_is() {
     };
     let plain = json(&[]);
     assert!(plain.get("smoothed").is_none(), "{plain}");
-    let smoothed = json(&["--smooth", "0.05", "--out", out.to_str().unwrap()]);
+    let (mcap, rrd) = (
+        scratch.path().join("run.mcap"),
+        scratch.path().join("run.rrd"),
+    );
+    let paths = [&out, &mcap, &rrd].map(|p| p.to_str().unwrap());
+    let mut extra = vec!["--smooth", "0.05"];
+    extra.extend(
+        ["--out", "--mcap", "--rrd"]
+            .into_iter()
+            .zip(paths)
+            .flat_map(|(f, p)| [f, p]),
+    );
+    let smoothed = json(&extra);
     // The filter's own figures do not change.
     assert_eq!(smoothed["mean_error_mm"], plain["mean_error_mm"]);
     assert_eq!(smoothed["smoothed"]["sigma_s"], 0.05);
@@ -259,6 +271,38 @@ fn smoothing_writes_its_own_folder_and_leaves_the_filter_as_it_is() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["smoothed"], smoothed["smoothed"]);
+
+    // The MCAP file carries the smoothed trajectory on its own topic, a message per frame
+    // with smoothed/joints.csv's joints (m against mm); the Rerun recording is written.
+    let (_, joint_rows) = csv_rows(&dir.join("joints.csv"));
+    let bytes = std::fs::read(&mcap).unwrap();
+    let mut frames = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic != ecpf_cli::mcap_log::TOPIC_SMOOTHED {
+            continue;
+        }
+        assert_eq!(
+            message.channel.schema.as_ref().unwrap().name,
+            "ecpf.Smoothed"
+        );
+        let value: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+        let k = frames.len();
+        for (j, joint) in value["joints"].as_array().unwrap().iter().enumerate() {
+            let row = &joint_rows[k * 15 + j];
+            assert_eq!(joint["name"], row[2].as_str());
+            for (axis, col) in [("x", 3), ("y", 4), ("z", 5)] {
+                let csv_mm: f64 = row[col].parse().unwrap();
+                let mcap_mm = joint[axis].as_f64().unwrap() * 1000.0;
+                assert!((csv_mm - mcap_mm).abs() < 1e-6, "frame {k} {joint}");
+            }
+        }
+        assert_eq!(value["pose"].as_object().unwrap().len(), 25);
+        frames.push(value["frame"].as_i64().unwrap());
+    }
+    assert_eq!(frames.len(), 12, "{frames:?}");
+    assert!(frames.windows(2).all(|w| w[0] < w[1]));
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
 
     // σ = 0 is the identity; `--smooth` alone takes the documented default.
     let zero = json(&["--smooth", "0"]);

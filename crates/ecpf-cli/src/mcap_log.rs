@@ -9,6 +9,7 @@
 //! | `/ecpf/ground_truth` | `ecpf.Joints` | the 15 true joints, where the take has them |
 //! | `/ecpf/error` | `ecpf.Error` | the mean joint error (mm), its posture part (pelvises aligned, mm) and the pelvis's signed error along camera 0's line of sight (mm), and the reprojection error per camera (px) |
 //! | `/camera/<name>/image` | `foxglove.CompressedImage` | the camera's frame as JPEG, for each tracked camera |
+//! | `/ecpf/smoothed` | `ecpf.Smoothed` | with `--smooth`: the offline-smoothed joints and state of every estimated frame, written when the run is over |
 //!
 //! The file is written under a temporary name and renamed when [`FrameSink::finish`] has
 //! written the summary (also after Ctrl-C); a run that fails leaves nothing.
@@ -34,6 +35,8 @@ pub const TOPIC_ESTIMATE: &str = "/ecpf/estimate";
 pub const TOPIC_GROUND_TRUTH: &str = "/ecpf/ground_truth";
 /// Error topic.
 pub const TOPIC_ERROR: &str = "/ecpf/error";
+/// Offline-smoothed trajectory topic (`--smooth`).
+pub const TOPIC_SMOOTHED: &str = "/ecpf/smoothed";
 
 /// The image topic of a camera.
 pub fn image_topic(camera_name: &str) -> String {
@@ -67,14 +70,31 @@ fn joints_schema(title: &str, with_std: bool) -> serde_json::Value {
     })
 }
 
-fn estimate_schema() -> serde_json::Value {
-    let mut schema = joints_schema("ecpf.Estimate", true);
+/// A joints schema with the 25 state values as `pose`.
+fn pose_schema(title: &str, with_std: bool) -> serde_json::Value {
+    let mut schema = joints_schema(title, with_std);
     let pose: serde_json::Map<String, serde_json::Value> = DOF_NAMES
         .iter()
         .map(|n| ((*n).to_string(), json!({"type": "number"})))
         .collect();
+    schema["properties"]["pose"] = json!({"type": "object", "description": "the 25 state values, m and rad", "properties": pose});
+    schema
+}
+
+/// The 25 state values, named.
+fn pose_json(state: &ecpf_core::BodyState) -> serde_json::Value {
+    serde_json::Value::Object(
+        DOF_NAMES
+            .iter()
+            .zip(state.iter())
+            .map(|(n, v)| ((*n).to_string(), json!(v)))
+            .collect(),
+    )
+}
+
+fn estimate_schema() -> serde_json::Value {
+    let mut schema = pose_schema("ecpf.Estimate", true);
     let props = &mut schema["properties"];
-    props["pose"] = json!({"type": "object", "description": "the 25 state values, m and rad", "properties": pose});
     props["confidence"] =
         json!({"type": "number", "description": "exemplar-match confidence in [0, 1]"});
     props["observed"] = json!({"type": "boolean"});
@@ -125,6 +145,11 @@ pub struct McapWriter {
     camera_names: Vec<String>,
     sequence: u32,
     jpeg: Vec<u8>,
+}
+
+/// A frame's log and publish time: its time since the take's first frame, ns.
+fn log_time_ns(time_s: f64) -> u64 {
+    (time_s.max(0.0) * 1e9).round() as u64
 }
 
 fn mcap_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
@@ -228,19 +253,13 @@ impl McapWriter {
 
 impl FrameSink for McapWriter {
     fn frame(&mut self, record: &FrameRecord<'_>) -> Result<()> {
-        let time_ns = (record.time_s.max(0.0) * 1e9).round() as u64;
+        let time_ns = log_time_ns(record.time_s);
         let r = record.result;
         let base = json!({"frame": record.number, "time_s": record.time_s});
         if let (Some(joints), Some(state)) = (&r.joints_in_world, &r.estimate) {
             let mut msg = base.clone();
             msg["joints"] = joints_json(joints, r.joint_std_mm.as_ref());
-            msg["pose"] = serde_json::Value::Object(
-                DOF_NAMES
-                    .iter()
-                    .zip(state.iter())
-                    .map(|(n, v)| ((*n).to_string(), json!(v)))
-                    .collect(),
-            );
+            msg["pose"] = pose_json(state);
             msg["confidence"] = json!(r.confidence);
             msg["observed"] = json!(r.observed);
             msg["initialized"] = json!(r.initialized);
@@ -280,7 +299,27 @@ impl FrameSink for McapWriter {
         Ok(())
     }
 
-    fn finish(&mut self, _summary: &RunSummary) -> Result<()> {
+    fn finish(&mut self, summary: &RunSummary) -> Result<()> {
+        if let (Some(smoothed), Some(writer)) = (&summary.smoothed, self.writer.as_mut()) {
+            let dest = self.dest.clone();
+            let err = |e: mcap::McapError| mcap_error(&dest, e);
+            let schema = pose_schema("ecpf.Smoothed", false).to_string();
+            let schema_id = writer
+                .add_schema("ecpf.Smoothed", "jsonschema", schema.as_bytes())
+                .map_err(err)?;
+            let channel = writer
+                .add_channel(schema_id, TOPIC_SMOOTHED, "json", &BTreeMap::new())
+                .map_err(err)?;
+            for f in &smoothed.frames {
+                let msg = json!({
+                    "frame": f.number,
+                    "time_s": f.time_s,
+                    "joints": joints_json(&f.joints_in_world, None),
+                    "pose": pose_json(&f.state),
+                });
+                self.write(channel, log_time_ns(f.time_s), msg.to_string().as_bytes())?;
+            }
+        }
         let Some(mut writer) = self.writer.take() else {
             return Ok(());
         };

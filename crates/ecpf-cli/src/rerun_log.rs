@@ -7,6 +7,7 @@
 //! | `world/camera/<name>` | the camera's pose (static) and pinhole, with its frame as a JPEG image |
 //! | `world/camera/<name>/estimate`, `…/truth` | the 2D projected skeletons |
 //! | `world/estimate`, `world/truth` | the 3D skeletons (class 0: estimate, class 1: truth) |
+//! | `world/smoothed`, `world/camera/<name>/smoothed` | with `--smooth`: the offline-smoothed skeleton (class 2), logged on every estimated frame once the run is over |
 //! | `world/particles` | the particle cloud: every particle's 15 joints |
 //! | `error/mean_mm` | the per-frame mean joint error |
 //!
@@ -39,6 +40,7 @@ pub enum RerunTarget {
 
 const CLASS_ESTIMATE: u16 = 0;
 const CLASS_TRUTH: u16 = 1;
+const CLASS_SMOOTHED: u16 = 2;
 
 /// The Rerun sink.
 pub struct RerunLogger {
@@ -158,6 +160,7 @@ impl RerunLogger {
             &rerun::AnnotationContext::new([
                 class(CLASS_ESTIMATE, "estimate", [40, 220, 60]),
                 class(CLASS_TRUTH, "truth", [230, 40, 40]),
+                class(CLASS_SMOOTHED, "smoothed", [240, 170, 30]),
             ]),
         )
         .map_err(err)?;
@@ -267,7 +270,16 @@ impl FrameSink for RerunLogger {
         Ok(())
     }
 
-    fn finish(&mut self, _summary: &RunSummary) -> Result<()> {
+    fn finish(&mut self, summary: &RunSummary) -> Result<()> {
+        if self.stream.is_none() {
+            return Ok(());
+        }
+        if let Some(smoothed) = &summary.smoothed {
+            for f in &smoothed.frames {
+                self.stream()?.set_time_sequence("frame", f.number);
+                self.log_skeleton("smoothed", &f.joints_in_world, CLASS_SMOOTHED)?;
+            }
+        }
         let Some(stream) = self.stream.take() else {
             return Ok(());
         };
