@@ -27,13 +27,19 @@ pub struct Series {
 /// Plot size, px.
 pub const PLOT_SIZE_PX: (u32, u32) = (1000, 420);
 
-const COLOURS: [RGBColor; 6] = [
+/// Matplotlib's ten "tab10" colours: `compare --smooth` draws eight series (four filters and
+/// their smoothed trajectories), which all get colours of their own.
+const COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(255, 127, 14),
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
 ];
 
 fn plot_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
@@ -145,4 +151,26 @@ pub fn write_error_plot(path: &Path, title: &str, series: &[Series]) -> Result<(
         )
         .map_err(|e| plot_error(path, e))?;
     crate::atomic::write_file(path, &bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eight_series_are_drawn_in_eight_colours() {
+        // `compare --smooth` draws four filters and their smoothed trajectories.
+        let series: Vec<Series> = (0..8)
+            .map(|k| Series {
+                label: format!("series {k}"),
+                points: (0..50)
+                    .map(|f| (f, Some(100.0 + 50.0 * k as f64)))
+                    .collect(),
+            })
+            .collect();
+        let image = render_error_plot("eight", &series, Path::new("eight.png")).unwrap();
+        let drawn = |c: &RGBColor| image.pixels().filter(|p| p.0 == [c.0, c.1, c.2]).count();
+        let used: Vec<usize> = COLOURS[..8].iter().map(drawn).collect();
+        assert!(used.iter().all(|&n| n > 50), "pixels per colour {used:?}");
+    }
 }
