@@ -134,6 +134,13 @@ fn run_writes_every_output_and_they_read_back() {
         12,
         "one overlay frame per tracked frame"
     );
+    // The overlay shows the silhouette the tracker used: its outline, in its own colour.
+    let overlay = image::open(out.join("overlay").join("000001.png"))
+        .unwrap()
+        .to_rgb8();
+    let c = ecpf_cli::output::OUTLINE_COLOUR;
+    let outline = overlay.pixels().filter(|p| **p == c).count();
+    assert!(outline > 200, "{outline} outline pixels");
 
     // motion.bvh re-parses, and its joints are joints.csv's (Y-up cm against Z-up mm).
     let bvh = Bvh::load(&out.join("motion.bvh")).unwrap();

@@ -12,7 +12,7 @@
 //! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
 //! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
 //! | `error.png` | the per-frame error plot ([`crate::plot`]), when the take has ground truth |
-//! | `overlay/NNNNNN.png` | with `--overlay`: camera 0's frame with the estimate (green) and the truth (red) drawn on it |
+//! | `overlay/NNNNNN.png` | with `--overlay`: camera 0's frame with the silhouette the tracker used (its outline, cyan), the estimate (green) and the truth (red) drawn on it |
 //! | `smoothed/` | with `ecpf run --smooth SECONDS`: the offline-smoothed trajectory ([`crate::run::SmoothedRun`]) as `joints.csv` and `pose.csv` (as above, without `std_mm`), `errors.csv` (`frame,time_s,error_mm,root_aligned_error_mm,pelvis_depth_error_mm`) and `motion.bvh`; `error.png` then plots it too |
 //!
 //! The folder is written under a temporary name beside `DIR` and renamed when complete, also
@@ -22,7 +22,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 use ecpf_core::{BodyModel, BodyState, Camera, DOF_NAMES, JOINT_COUNT, Joint, Pt2, lift::BONES};
-use image::{Rgb, RgbImage};
+use image::{GrayImage, Rgb, RgbImage};
 use serde::Serialize;
 
 use crate::atomic::{AtomicFile, check_target_dir, install_dir, temp_dir_for};
@@ -364,6 +364,10 @@ impl ResultsWriter {
             return Ok(());
         };
         let mut image = record.frame.views[c].image.to_rgb8();
+        let silhouette = record.tracker.observations().first();
+        if let Some(mask) = silhouette.and_then(|v| v.foreground.as_ref()) {
+            draw_outline(&mut image, mask, OUTLINE_COLOUR);
+        }
         if let Some(truth) = record.truth {
             draw_skeleton(&mut image, camera, truth, Rgb([230, 40, 40]));
         }
@@ -561,6 +565,35 @@ impl Drop for ResultsWriter {
         // A writer dropped before it finished leaves nothing behind.
         if !self.finished {
             let _ = std::fs::remove_dir_all(&self.tmp);
+        }
+    }
+}
+
+/// The colour of the silhouette's outline in the overlay (cyan).
+pub const OUTLINE_COLOUR: Rgb<u8> = Rgb([0, 200, 230]);
+
+/// Paints `colour` on the pixels of `mask`'s foreground (> 0) that touch the background or the
+/// image border (4-neighbours): the silhouette's outline. A mask of another size than `image`
+/// is left out.
+pub fn draw_outline(image: &mut RgbImage, mask: &GrayImage, colour: Rgb<u8>) {
+    if image.dimensions() != mask.dimensions() {
+        return;
+    }
+    let (w, h) = mask.dimensions();
+    let fg = |x: i64, y: i64| {
+        x >= 0
+            && y >= 0
+            && x < i64::from(w)
+            && y < i64::from(h)
+            && mask.get_pixel(x as u32, y as u32)[0] > 0
+    };
+    for y in 0..h {
+        for x in 0..w {
+            let (xi, yi) = (i64::from(x), i64::from(y));
+            if fg(xi, yi) && !(fg(xi - 1, yi) && fg(xi + 1, yi) && fg(xi, yi - 1) && fg(xi, yi + 1))
+            {
+                image.put_pixel(x, y, colour);
+            }
         }
     }
 }

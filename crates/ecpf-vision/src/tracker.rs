@@ -495,6 +495,12 @@ impl Tracker {
         &self.likelihood
     }
 
+    /// The last frame's observations, one per camera used (camera 0 first): the edge maps and
+    /// silhouettes as the likelihood saw them.
+    pub fn observations(&self) -> &[ViewObservation] {
+        &self.views
+    }
+
     /// The particles, once initialised.
     pub fn particles(&self) -> Option<&ParticleSet<STATE_DIM>> {
         match &self.filter {
