@@ -263,3 +263,54 @@ fn a_lost_track_is_replaced_only_by_a_reading_that_fits_better() {
         "{all:.0} mm against {clean_mean:.0} mm clean"
     );
 }
+
+#[test]
+fn on_real_footage_the_track_is_kept_through_poor_silhouettes() {
+    // sports2d-walk: 117 real frames, no masks (the background model's, learned on the take),
+    // where the SSDs run below the lost threshold on about half the frames. The tracker
+    // replaces its track only by exemplar readings that fit better, so it is re-initialised on
+    // a few frames, not on every frame that counts as lost.
+    let Some(shared) = crate::shared_dir() else {
+        return;
+    };
+    let mut source =
+        ecpf_cli::sequence::Sequence::open(&shared.join("data/real/sports2d-walk")).unwrap();
+    let info = source.info().clone();
+    let frames = FrameSelection::default()
+        .apply(info.frame_start, info.frame_count)
+        .unwrap();
+    let matcher =
+        ExemplarMatcher::new(crate::track::small_exemplars(), MatchParams::default()).unwrap();
+    let mut tracker = Tracker::new(
+        TrackerConfig::default(),
+        BodyModel::new(info.body).unwrap(),
+        vec![info.cameras[0].clone()],
+        Some(matcher),
+    )
+    .unwrap();
+    let mut sink = Checked::default();
+    let summary = run_tracker(
+        &mut source,
+        &frames,
+        &[0],
+        &mut tracker,
+        &mut sink,
+        &RunOptions::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "{} frames, {} unobserved, (re-)initialised on {:?}",
+        summary.frames,
+        summary.unobserved.len(),
+        summary.initialized
+    );
+    assert_eq!(summary.frames, 117);
+    // Measured with this small exemplar set: 16 (re-)initialisations, 44 frames lost;
+    // re-initialising on every lost frame (the rule before) gave 44.
+    assert!(
+        summary.initialized.len() <= summary.unobserved.len() / 2 + 1,
+        "(re-)initialised on {} frames, {} lost",
+        summary.initialized.len(),
+        summary.unobserved.len()
+    );
+}
