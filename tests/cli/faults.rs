@@ -137,9 +137,19 @@ fn run(fault: Option<Fault>, filter: FilterKind, config: TrackerConfig) -> (RunS
     }
     .apply(info.frame_start, info.frame_count)
     .unwrap();
+    track(&mut source, &frames, TrackerConfig { filter, ..config })
+}
+
+/// Tracks `frames` of `source` on camera 0 with `config` and the small training exemplars,
+/// checking every frame's output.
+fn track(
+    source: &mut dyn FrameSource,
+    frames: &[i64],
+    config: TrackerConfig,
+) -> (RunSummary, Checked) {
+    let info = source.info().clone();
     let matcher =
         ExemplarMatcher::new(crate::track::small_exemplars(), MatchParams::default()).unwrap();
-    let config = TrackerConfig { filter, ..config };
     let mut tracker = Tracker::new(
         config,
         BodyModel::new(info.body).unwrap(),
@@ -148,15 +158,8 @@ fn run(fault: Option<Fault>, filter: FilterKind, config: TrackerConfig) -> (RunS
     )
     .unwrap();
     let mut sink = Checked::default();
-    let summary = run_tracker(
-        &mut source,
-        &frames,
-        &[0],
-        &mut tracker,
-        &mut sink,
-        &RunOptions::default(),
-    )
-    .unwrap();
+    let options = RunOptions::default();
+    let summary = run_tracker(source, frames, &[0], &mut tracker, &mut sink, &options).unwrap();
     (summary, sink)
 }
 
@@ -279,25 +282,7 @@ fn on_real_footage_the_track_is_kept_through_poor_silhouettes() {
     let frames = FrameSelection::default()
         .apply(info.frame_start, info.frame_count)
         .unwrap();
-    let matcher =
-        ExemplarMatcher::new(crate::track::small_exemplars(), MatchParams::default()).unwrap();
-    let mut tracker = Tracker::new(
-        TrackerConfig::default(),
-        BodyModel::new(info.body).unwrap(),
-        vec![info.cameras[0].clone()],
-        Some(matcher),
-    )
-    .unwrap();
-    let mut sink = Checked::default();
-    let summary = run_tracker(
-        &mut source,
-        &frames,
-        &[0],
-        &mut tracker,
-        &mut sink,
-        &RunOptions::default(),
-    )
-    .unwrap();
+    let (summary, _) = track(&mut source, &frames, TrackerConfig::default());
     eprintln!(
         "{} frames, {} unobserved, (re-)initialised on {:?}",
         summary.frames,

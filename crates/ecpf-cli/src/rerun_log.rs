@@ -271,10 +271,7 @@ impl FrameSink for RerunLogger {
     }
 
     fn finish(&mut self, summary: &RunSummary) -> Result<()> {
-        if self.stream.is_none() {
-            return Ok(());
-        }
-        if let Some(smoothed) = &summary.smoothed {
+        if let (Some(smoothed), true) = (&summary.smoothed, self.stream.is_some()) {
             for f in &smoothed.frames {
                 self.stream()?.set_time_sequence("frame", f.number);
                 self.log_skeleton("smoothed", &f.joints_in_world, CLASS_SMOOTHED)?;

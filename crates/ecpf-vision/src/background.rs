@@ -882,12 +882,12 @@ pub struct CleanupParams {
     /// Connected components (8-connectivity) with fewer pixels are dropped; 0 keeps all.
     /// Default 150 px.
     pub min_component_area_px: u32,
-    /// A component whose bounding box lies farther from the largest component's box than
-    /// this share of the largest's height is dropped: a lighting change, a shadow or a
+    /// A component none of whose pixels lies within this share of the largest component's
+    /// height of it (Chebyshev distance, px) is dropped: a lighting change, a shadow or a
     /// reflection away from the person, which the likelihood would otherwise stretch a limb
     /// to cover (and which would move the silhouette's extent). Parts of the person that the
     /// subtraction splits off (a foot, a hand) lie within a few pixels and are kept. 0 keeps
-    /// every component. Default 0.1.
+    /// every component. Default 0.05.
     pub max_gap_to_largest: f32,
     /// Fill background regions not connected (4-connectivity) to the image border.
     /// Default true.

@@ -187,11 +187,10 @@ pub fn shape_features_turned_into(
                 sin,
                 cos,
             );
-            let (tx, ty) = (Real::from(p.tangent_x), Real::from(p.tangent_y));
-            p.x_px = turned.x as f32;
-            p.y_px = turned.y as f32;
-            p.tangent_x = (cos * tx - sin * ty) as f32;
-            p.tangent_y = (sin * tx + cos * ty) as f32;
+            let tangent = Pt2::new(p.tangent_x.into(), p.tangent_y.into());
+            let tangent = turn_about(&tangent, &Pt2::origin(), sin, cos);
+            (p.x_px, p.y_px) = (turned.x as f32, turned.y as f32);
+            (p.tangent_x, p.tangent_y) = (tangent.x as f32, tangent.y as f32);
         }
         scratch.pixels.sort_by(|a, b| {
             (a.y_px.round(), a.x_px)

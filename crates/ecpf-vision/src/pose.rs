@@ -391,18 +391,25 @@ impl PoseEstimator {
         prior: Option<&PosePrior>,
     ) -> Result<Option<PoseEstimate>> {
         // Exemplars are upright: the frame of a rolled camera is matched turned upright (about
-        // the silhouette's centre), and the matched joints are turned back.
-        let centre = mask
-            .and_then(|m| foreground_bounds(m.as_raw(), m.width() as usize, m.height() as usize))
-            .map_or(
-                Pt2::new(0.5 * gray.width() as Real, 0.5 * gray.height() as Real),
-                |(x0, y0, x1, y1)| Pt2::new(0.5 * (x0 + x1) as Real, 0.5 * (y0 + y1) as Real),
-            );
-        let turn = Some(ImageTurn {
-            centre_px: centre,
-            angle_rad: upright_turn_rad(camera, &centre),
-        })
-        .filter(|t| t.angle_rad.abs() > ROLL_TOLERANCE_RAD);
+        // the silhouette's centre), and the matched joints are turned back. The silhouette is
+        // located only for a camera that is not upright at the image's centre (perspective
+        // tilts the vertical by a few degrees across an upright camera's image).
+        let image_centre = Pt2::new(0.5 * gray.width() as Real, 0.5 * gray.height() as Real);
+        let turn = (upright_turn_rad(camera, &image_centre).abs() > 0.5 * ROLL_TOLERANCE_RAD)
+            .then(|| {
+                let centre = mask
+                    .and_then(|m| {
+                        foreground_bounds(m.as_raw(), m.width() as usize, m.height() as usize)
+                    })
+                    .map_or(image_centre, |(x0, y0, x1, y1)| {
+                        Pt2::new(0.5 * (x0 + x1) as Real, 0.5 * (y0 + y1) as Real)
+                    });
+                ImageTurn {
+                    centre_px: centre,
+                    angle_rad: upright_turn_rad(camera, &centre),
+                }
+            })
+            .filter(|t| t.angle_rad.abs() > ROLL_TOLERANCE_RAD);
         match shape_features_turned_into(
             gray,
             mask,
