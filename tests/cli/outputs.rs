@@ -318,6 +318,59 @@ fn smoothing_writes_its_own_folder_and_leaves_the_filter_as_it_is() {
 }
 
 #[test]
+fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
+    let scratch = crate::Scratch::new("exemplar-columns");
+    let exemplars = scratch.path().join("small.ecpfx");
+    std::fs::write(&exemplars, crate::exemplars::small_set().0.to_bytes()).unwrap();
+    let out = scratch.path().join("results");
+    run_ok(&[
+        "run",
+        "--seq",
+        "walk",
+        "--frames",
+        "1..8",
+        "--exemplars",
+        exemplars.to_str().unwrap(),
+        "--particles",
+        "60",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (header, rows) = csv_rows(&out.join("errors.csv"));
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (error, depth) = (
+        column("exemplar_error_mm"),
+        column("exemplar_pelvis_depth_error_mm"),
+    );
+    assert_eq!(rows.len(), 8);
+    let mut filled = 0;
+    for row in &rows {
+        // Both cells are filled together: where the frame has an exemplar estimate.
+        assert_eq!(row[error].is_empty(), row[depth].is_empty(), "{row:?}");
+        if row[error].is_empty() {
+            continue;
+        }
+        filled += 1;
+        let (error_mm, depth_mm): (f64, f64) =
+            (row[error].parse().unwrap(), row[depth].parse().unwrap());
+        // The pelvis is off by at most the sum of the 15 joints' errors.
+        assert!(error_mm > 0.0 && error_mm.is_finite(), "{row:?}");
+        assert!(
+            depth_mm.abs() <= 15.0 * error_mm + 1e-6,
+            "{depth_mm} vs {error_mm}"
+        );
+    }
+    assert!(
+        filled >= 6,
+        "{filled} of 8 frames have an exemplar estimate"
+    );
+    // The estimate's own distance error is a different figure from the exemplar's.
+    let own = column("pelvis_depth_error_mm");
+    assert!(rows.iter().any(|r| r[own] != r[depth]));
+}
+
+#[test]
 fn outputs_are_never_overwritten_without_force() {
     let scratch = crate::Scratch::new("force");
     let dir = scratch.path().to_path_buf();
@@ -518,7 +571,8 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
             "initialized",
             "exemplar_error_mm",
             "root_aligned_error_mm",
-            "pelvis_depth_error_mm"
+            "pelvis_depth_error_mm",
+            "exemplar_pelvis_depth_error_mm"
         ]
     );
     assert_eq!(rows.len(), 8);

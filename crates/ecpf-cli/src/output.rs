@@ -7,7 +7,7 @@
 //! | --- | --- |
 //! | `joints.csv` | `frame,time_s,joint,x_mm,y_mm,z_mm,std_mm`: each estimated joint in the world frame (mm, z up) and its posterior standard deviation over the particles (mm); frames without an estimate have no rows |
 //! | `pose.csv` | `frame,time_s` and the 25 state values named as in [`ecpf_core::DOF_NAMES`] (m and rad) |
-//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the last two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`crate::metrics`]; empty cells where there is no ground truth or estimate |
+//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the next two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`crate::metrics`]; the last is that signed error of the exemplar estimate's pelvis; empty cells where there is no ground truth or estimate |
 //! | `summary.json` | the [`RunReport`]: identical for identical inputs, seed and threads |
 //! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
 //! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
@@ -313,7 +313,7 @@ impl ResultsWriter {
         errors.write_all(
             format!(
                 "frame,time_s,error_mm,{},confidence,observed,initialized,exemplar_error_mm,\
-                 root_aligned_error_mm,pelvis_depth_error_mm\n",
+                 root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm\n",
                 camera_columns.join(",")
             )
             .as_bytes(),
@@ -517,19 +517,27 @@ impl FrameSink for ResultsWriter {
         let reprojection: Vec<String> = (0..self.description.cameras.len())
             .map(|k| cell(error.and_then(|e| e.reprojection_px.get(k).copied().flatten())))
             .collect();
-        let exemplar_error_mm = match (&r.exemplar, record.truth) {
+        // The exemplar estimate alone: its error, and its pelvis's along camera 0's line of
+        // sight (the filter follows the exemplar's distance by `translation_trust`).
+        let (exemplar_error_mm, exemplar_depth_error_mm) = match (&r.exemplar, record.truth) {
             (Some(e), Some(truth)) => {
-                let joints = record.tracker.model().forward_kinematics(&e.state);
-                Some(crate::metrics::joint_error_mm(
-                    &joints.joints_in_world,
-                    truth,
-                ))
+                let joints = record
+                    .tracker
+                    .model()
+                    .forward_kinematics(&e.state)
+                    .joints_in_world;
+                (
+                    Some(crate::metrics::joint_error_mm(&joints, truth)),
+                    record.tracker.cameras().first().and_then(|camera| {
+                        crate::metrics::pelvis_depth_error_mm(camera, &joints, truth)
+                    }),
+                )
             }
-            _ => None,
+            _ => (None, None),
         };
         files.errors.write_all(
             format!(
-                "{n},{t},{},{},{},{},{},{},{},{}\n",
+                "{n},{t},{},{},{},{},{},{},{},{},{}\n",
                 cell(error.and_then(|e| e.error_mm)),
                 reprojection.join(","),
                 r.confidence,
@@ -538,6 +546,7 @@ impl FrameSink for ResultsWriter {
                 cell(exemplar_error_mm),
                 cell(error.and_then(|e| e.root_aligned_error_mm)),
                 cell(error.and_then(|e| e.pelvis_depth_error_mm)),
+                cell(exemplar_depth_error_mm),
             )
             .as_bytes(),
         )?;
