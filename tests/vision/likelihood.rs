@@ -664,3 +664,56 @@ fn a_silhouette_extent_is_its_outermost_pixels_and_knows_the_border() {
     );
     assert_eq!(e.clipped, [false, true, false, false]);
 }
+
+#[test]
+fn self_occlusion_leaves_out_only_the_edges_another_cylinder_hides() {
+    use ecpf_core::dof;
+    let model = BodyModel::default();
+    let camera = room_camera();
+    let terms = |state: &BodyState, self_occlusion: bool| {
+        let likelihood = ImageLikelihood::new(
+            model.clone(),
+            vec![camera.clone()],
+            LikelihoodParams {
+                self_occlusion,
+                ..params()
+            },
+        )
+        .unwrap();
+        let views = vec![rendered_view(&model, &camera, state)];
+        likelihood.terms(state, &views)
+    };
+    // Arms raised to the sides and legs apart, facing the camera: no cylinder passes in front
+    // of another's contours, so the option changes nothing.
+    let mut spread = BodyState::zeros();
+    spread[dof::ROOT_Z] = 0.9;
+    spread[dof::ROOT_YAW] = 0.2;
+    spread[dof::L_SHOULDER_ABD] = 1.4;
+    spread[dof::R_SHOULDER_ABD] = 1.4;
+    spread[dof::L_HIP_ABD] = 0.25;
+    spread[dof::R_HIP_ABD] = 0.25;
+    assert_eq!(terms(&spread, true), terms(&spread, false));
+    // Seen from the side in mid-stride, the near thigh crosses the far one and the near arm
+    // swings over the torso: the hidden contour samples, which fall inside the nearer cylinder
+    // where the image has no edge, are left out, and the true pose's edge SSD falls (0.29 to
+    // 0.18 when written). The silhouette terms do not depend on the option.
+    let mut stride = BodyState::zeros();
+    stride[dof::ROOT_Z] = 0.9;
+    stride[dof::ROOT_YAW] = 1.7;
+    stride[dof::L_HIP_FLEX] = 0.45;
+    stride[dof::R_HIP_FLEX] = -0.35;
+    stride[dof::R_KNEE_FLEX] = 0.5;
+    stride[dof::L_SHOULDER_FLEX] = -0.4;
+    stride[dof::R_SHOULDER_FLEX] = 0.4;
+    let (plain, occluded) = (terms(&stride, false), terms(&stride, true));
+    assert!(
+        occluded.edge < plain.edge - 0.05,
+        "{} against {}",
+        occluded.edge,
+        plain.edge
+    );
+    assert_eq!(
+        (occluded.silhouette, occluded.uncovered, occluded.extent),
+        (plain.silhouette, plain.uncovered, plain.extent)
+    );
+}
