@@ -47,6 +47,14 @@ fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
+/// The index of the column `name` in a CSV `header`.
+fn column(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column `{name}` in {header:?}"))
+}
+
 #[test]
 fn run_writes_every_output_and_they_read_back() {
     let scratch = crate::Scratch::new("all");
@@ -338,10 +346,9 @@ fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
         out.to_str().unwrap(),
     ]);
     let (header, rows) = csv_rows(&out.join("errors.csv"));
-    let column = |name: &str| header.iter().position(|h| h == name).unwrap();
     let (error, depth) = (
-        column("exemplar_error_mm"),
-        column("exemplar_pelvis_depth_error_mm"),
+        column(&header, "exemplar_error_mm"),
+        column(&header, "exemplar_pelvis_depth_error_mm"),
     );
     assert_eq!(rows.len(), 8);
     let mut filled = 0;
@@ -366,7 +373,7 @@ fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
         "{filled} of 8 frames have an exemplar estimate"
     );
     // The estimate's own distance error is a different figure from the exemplar's.
-    let own = column("pelvis_depth_error_mm");
+    let own = column(&header, "pelvis_depth_error_mm");
     assert!(rows.iter().any(|r| r[own] != r[depth]));
 }
 
@@ -580,11 +587,7 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
     // is off by at most the sum of the 15 joint errors, and aligning it moves every joint by
     // that much at most.
     for row in &rows {
-        let value = |name: &str| -> f64 {
-            row[header.iter().position(|h| h == name).unwrap()]
-                .parse()
-                .unwrap()
-        };
+        let value = |name: &str| -> f64 { row[column(&header, name)].parse().unwrap() };
         let error = value("error_mm");
         let (aligned, depth) = (
             value("root_aligned_error_mm"),
