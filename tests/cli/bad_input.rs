@@ -1118,6 +1118,43 @@ fn bad_command_lines() {
             &["--smooth", "NaN"],
         ),
         args_case(
+            "oracle-unknown-part",
+            &["--oracle depth,feet", "orientation"],
+            &["--oracle", "depth,feet"],
+        ),
+        args_case(
+            "oracle-with-the-pf",
+            &["--oracle depth", "--filter ecpf", "pf"],
+            &["--oracle", "depth"],
+        ),
+        case(
+            "oracle-without-ground-truth",
+            &["--oracle all", "no ground truth"],
+            |dir| {
+                let seq = write_base(dir);
+                edit_manifest(&seq, |v| {
+                    v.as_object_mut().unwrap().remove("ground_truth");
+                });
+                fs::remove_file(seq.join("ground_truth.csv")).unwrap();
+                let path = dir.join("set.ecpfx");
+                fs::write(&path, exemplar_bytes()).unwrap();
+                run_args(
+                    &seq,
+                    dir,
+                    &[
+                        "--filter",
+                        "ecpf",
+                        "--exemplars",
+                        text(&path),
+                        "--init",
+                        "auto",
+                        "--oracle",
+                        "all",
+                    ],
+                )
+            },
+        ),
+        args_case(
             "cameras-9",
             &["--cameras", "camera 9", "4"],
             &["--cameras", "9"],

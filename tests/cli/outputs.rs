@@ -375,6 +375,45 @@ fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
     // The estimate's own distance error is a different figure from the exemplar's.
     let own = column(&header, "pelvis_depth_error_mm");
     assert!(rows.iter().any(|r| r[own] != r[depth]));
+    let summary = |dir: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+    };
+    assert!(summary(&out).get("oracle").is_none());
+
+    // The `--oracle depth` diagnosis: the exemplar estimate's distance is the truth's, and the
+    // summary says so.
+    let oracle_out = scratch.path().join("oracle");
+    run_ok(&[
+        "run",
+        "--seq",
+        "walk",
+        "--frames",
+        "1..8",
+        "--exemplars",
+        exemplars.to_str().unwrap(),
+        "--particles",
+        "60",
+        "--quiet",
+        "--oracle",
+        "depth",
+        "--out",
+        oracle_out.to_str().unwrap(),
+    ]);
+    assert_eq!(summary(&oracle_out)["oracle"], "depth");
+    let (header, rows) = csv_rows(&oracle_out.join("errors.csv"));
+    let (error, depth) = (
+        column(&header, "exemplar_error_mm"),
+        column(&header, "exemplar_pelvis_depth_error_mm"),
+    );
+    let filled: Vec<_> = rows.iter().filter(|r| !r[depth].is_empty()).collect();
+    assert!(filled.len() >= 6, "{} of 8 frames", filled.len());
+    for row in filled {
+        let (error_mm, depth_mm): (f64, f64) =
+            (row[error].parse().unwrap(), row[depth].parse().unwrap());
+        // Moved along its own viewing ray, measured along the truth's: a few millimetres
+        // apart when the pelvis is off across the line of sight.
+        assert!(depth_mm.abs() < 5.0 && error_mm > 5.0, "{row:?}");
+    }
 }
 
 #[test]

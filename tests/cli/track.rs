@@ -477,3 +477,121 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
         means[0]
     );
 }
+
+/// Per-frame errors of the exemplar estimate the filter got: the mean joint error and the
+/// pelvis's distance error along camera 0's line of sight, mm.
+#[derive(Default)]
+struct ExemplarErrors {
+    joint_mm: Vec<f64>,
+    pelvis_depth_mm: Vec<f64>,
+    camera: Option<Camera>,
+}
+
+impl FrameSink for ExemplarErrors {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+        if let (Some(e), Some(truth), Some(camera)) =
+            (&record.result.exemplar, record.truth, &self.camera)
+        {
+            self.joint_mm
+                .push(joint_error_mm(&e.joints_in_world, truth));
+            let depth = ecpf_cli::metrics::pelvis_depth_error_mm(camera, &e.joints_in_world, truth);
+            self.pelvis_depth_mm.extend(depth.map(f64::abs));
+        }
+        Ok(())
+    }
+}
+
+/// The `--oracle` diagnosis: with every part of the exemplar estimate taken from the truth,
+/// the filter gets the truth (up to IK) and tracks far better than on its own estimates; with
+/// the distance alone, the pelvis's distance improves and the estimate keeps its own posture.
+#[test]
+fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
+    use ecpf_vision::ReferenceParts;
+    let set = small_exemplars();
+    let mut take = synth::builtin("walk", 1).unwrap();
+    let info = take.info().clone();
+    let frames = FrameSelection {
+        frames: Some((1, 60)),
+        ..FrameSelection::default()
+    }
+    .apply(info.frame_start, info.frame_count)
+    .unwrap();
+    let depth_only = ReferenceParts {
+        depth: true,
+        ..ReferenceParts::default()
+    };
+    let mut runs = Vec::new();
+    for oracle in [None, Some(depth_only), Some(ReferenceParts::ALL)] {
+        let matcher = ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap();
+        let mut tracker = Tracker::new(
+            TrackerConfig::default(),
+            BodyModel::new(info.body).unwrap(),
+            vec![info.cameras[0].clone()],
+            Some(matcher),
+        )
+        .unwrap();
+        let mut sink = ExemplarErrors {
+            camera: Some(info.cameras[0].clone()),
+            ..ExemplarErrors::default()
+        };
+        let summary = run_tracker(
+            &mut take,
+            &frames,
+            &[0],
+            &mut tracker,
+            &mut sink,
+            &RunOptions {
+                oracle,
+                ..RunOptions::default()
+            },
+        )
+        .unwrap();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        assert_eq!(
+            sink.joint_mm.len(),
+            frames.len(),
+            "frames without an exemplar"
+        );
+        let run = (
+            summary.error.mean_mm.unwrap(),
+            summary.error.pelvis_depth_mean_abs_mm.unwrap(),
+            mean(&sink.joint_mm),
+            max(&sink.joint_mm),
+            mean(&sink.pelvis_depth_mm),
+        );
+        eprintln!(
+            "oracle {oracle:?}: filter {:.0} mm (pelvis distance {:.0}), exemplar mean {:.0} max {:.1} mm (pelvis distance {:.0})",
+            run.0, run.1, run.2, run.3, run.4
+        );
+        runs.push(run);
+    }
+    let [plain, depth, all] = [runs[0], runs[1], runs[2]];
+    // Everything from the truth: the estimate is the truth's IK, to a millimetre.
+    assert!(all.3 < 1.0, "the true estimate is {:.1} mm off", all.3);
+    assert!(
+        plain.2 > 20.0,
+        "the exemplar estimate alone is {:.0} mm off",
+        plain.2
+    );
+    assert!(
+        all.0 < 0.6 * plain.0,
+        "the filter on the true estimate: {:.0} mm against {:.0}",
+        all.0,
+        plain.0
+    );
+    // The distance alone: the estimate's pelvis distance is the truth's, its posture its own.
+    // (Moved along its own viewing ray, measured along the truth's.)
+    assert!(
+        depth.4 < 5.0,
+        "the pelvis distance is {:.1} mm off",
+        depth.4
+    );
+    assert!(depth.2 > 20.0, "the posture came along: {:.0} mm", depth.2);
+    assert!(
+        depth.1 < plain.1,
+        "the filter's pelvis distance: {:.0} mm against {:.0}",
+        depth.1,
+        plain.1
+    );
+}

@@ -234,6 +234,11 @@ struct RunArgs {
     connect: Option<String>,
     #[command(flatten)]
     smoothing: SmoothingArgs,
+    /// Diagnosis only: take these parts of EC-PF's per-frame exemplar estimate from the
+    /// ground truth (all, or a list of depth, position, orientation, joints) to measure what
+    /// they cost; the figures are ceilings, not results.
+    #[arg(long, value_name = "PARTS")]
+    oracle: Option<String>,
     /// Replace existing outputs.
     #[arg(long)]
     force: bool,
@@ -699,6 +704,30 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         )));
     }
     let smoothing_sigma_s = args.smoothing.sigma_s()?;
+    let oracle = args
+        .oracle
+        .as_deref()
+        .map(|value| {
+            let parts = ecpf_cli::run::parse_oracle(value).ok_or_else(|| {
+                BadInput(anyhow::anyhow!(
+                    "--oracle {value}: expected all, or a comma-separated list of depth, position, orientation and joints"
+                ))
+            })?;
+            if tracker_config.filter != FilterKind::Ecpf {
+                bail!(BadInput(anyhow::anyhow!(
+                    "--oracle {value}: replaces parts of EC-PF's exemplar estimate, so it needs --filter ecpf (not {})",
+                    tracker_config.filter.name()
+                )));
+            }
+            if !setup.info.has_ground_truth {
+                bail!(BadInput(anyhow::anyhow!(
+                    "--oracle {value}: the take `{}` has no ground truth to take the exemplar estimate from",
+                    setup.info.name
+                )));
+            }
+            Ok(parts)
+        })
+        .transpose()?;
     let info = setup.info.clone();
     let frames = args
         .selection
@@ -727,6 +756,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         },
         seed: tracker_config.particles.seed,
         init: args.take.init.clone(),
+        oracle: oracle.as_ref().map(ecpf_cli::run::oracle_name),
     };
     let mut sinks = SinkSet::new();
     if !args.quiet && std::io::stderr().is_terminal() {
@@ -767,6 +797,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             init: setup.init,
             smoothing_sigma_s,
             stop: Some(stop),
+            oracle,
         };
         run_tracker(
             setup.source.as_mut(),
@@ -855,6 +886,11 @@ fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
             ""
         }
     );
+    if let Some(oracle) = &report.run.oracle {
+        println!(
+            "oracle: the exemplar estimate's {oracle} from the ground truth (a diagnosis: these figures are ceilings, not results)"
+        );
+    }
     println!(
         "error: mean {}, median {}, max {} ({} frames without ground truth)",
         mm(report.error.mean_error_mm),
@@ -1018,6 +1054,7 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
                 init: setup.init,
                 smoothing_sigma_s,
                 stop: Some(stop),
+                oracle: None,
             };
             let summary = run_tracker(
                 setup.source.as_mut(),

@@ -50,6 +50,10 @@ pub struct RunDescription {
     pub seed: u64,
     /// `auto` or `gt`.
     pub init: String,
+    /// The parts of the exemplar estimate taken from the ground truth (`ecpf run --oracle`,
+    /// a diagnosis, see [`crate::run::parse_oracle`]); absent from the JSON without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub oracle: Option<String>,
 }
 
 /// The summary of a run, with the field names `--json` and `summary.json` promise. Nothing in

@@ -1,7 +1,8 @@
 //! Running a tracker over a take: frames stream from a [`FrameSource`], silhouettes come from
 //! the take's masks or a background model, the tracker's per-frame results go to a
 //! [`FrameSink`], and the run is scored against the ground truth (for evaluation only: the
-//! tracker never sees it, except through an explicit `--init gt`).
+//! tracker never sees it, except through an explicit `--init gt` or the `--oracle`
+//! diagnosis).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -9,7 +10,7 @@ use std::time::Instant;
 use ecpf_core::{BodyState, Camera, smooth_trajectory};
 use ecpf_vision::{
     BackgroundFrame, BackgroundModel, BackgroundParams, CleanupParams, CleanupScratch, FrameResult,
-    Tracker, ViewInput, clean_mask_into, luma_into, mask_from_precomputed_into,
+    ReferenceParts, Tracker, ViewInput, clean_mask_into, luma_into, mask_from_precomputed_into,
 };
 use image::{DynamicImage, GrayImage};
 use serde::Serialize;
@@ -41,6 +42,10 @@ pub struct RunOptions<'a> {
     pub smoothing_sigma_s: Option<f64>,
     /// When it becomes true (Ctrl-C), the run ends after the current frame.
     pub stop: Option<&'a AtomicBool>,
+    /// Diagnosis only (`ecpf run --oracle`): these parts of EC-PF's exemplar estimate are
+    /// replaced every frame by the ground truth's (its state by IK), to measure what they cost
+    /// the filter ([`ecpf_vision::ReferenceParts`]). Every frame must have ground truth.
+    pub oracle: Option<ReferenceParts>,
 }
 
 impl Default for RunOptions<'_> {
@@ -49,6 +54,7 @@ impl Default for RunOptions<'_> {
             init: InitMode::Auto,
             smoothing_sigma_s: None,
             stop: None,
+            oracle: None,
         }
     }
 }
@@ -293,7 +299,7 @@ impl Silhouettes {
 
 /// Runs `tracker` over `frames` of `source` (using the cameras `cameras`, camera 0 of the
 /// tracker first), sending each result to `sink`. `options.init` picks the start; ground truth is read
-/// only for scoring and for [`InitMode::GroundTruth`].
+/// only for scoring, for [`InitMode::GroundTruth`] and for [`RunOptions::oracle`].
 ///
 /// When `options.stop` becomes true (Ctrl-C), the run ends after the current frame. Whether it
 /// ends that way or completes, the offline smoothing (if asked for) runs on the frames done and
@@ -441,7 +447,7 @@ fn track_frames(
                     value: "gt".to_string(),
                     expected: format!("a take with ground truth for its first frame ({first})"),
                 })?;
-            let state = tracker_model_ik(tracker, &joints)?;
+            let state = tracker_model_ik(tracker, &joints, "--init", "gt")?;
             tracker.initialize(&state)?;
         }
         InitMode::Auto => {
@@ -492,6 +498,19 @@ fn track_frames(
             .collect();
         let t2 = Instant::now();
         let time_s = (number - info.frame_start) as f64 / info.fps;
+        if let Some(parts) = options.oracle {
+            let joints = source
+                .ground_truth(number)?
+                .ok_or_else(|| SequenceError::Argument {
+                    name: "--oracle",
+                    value: oracle_name(&parts),
+                    expected: format!(
+                        "a take with ground truth for every frame (not frame {number})"
+                    ),
+                })?;
+            let reference = tracker_model_ik(tracker, &joints, "--oracle", &oracle_name(&parts))?;
+            tracker.set_exemplar_reference(&reference, parts);
+        }
         let result = tracker.step_at(&inputs, time_s)?;
         let t3 = Instant::now();
         let times = &mut state.times;
@@ -546,13 +565,60 @@ fn track_frames(
     Ok(())
 }
 
-fn tracker_model_ik(tracker: &Tracker, joints: &Joints) -> Result<BodyState> {
+/// The tracker's body state for ground-truth `joints`, by IK; the error names `option` and its
+/// `value`, the flag that asked for it.
+fn tracker_model_ik(
+    tracker: &Tracker,
+    joints: &Joints,
+    option: &'static str,
+    value: &str,
+) -> Result<BodyState> {
     tracker
         .model()
         .inverse_kinematics(joints, &BodyState::zeros())
         .ok_or_else(|| SequenceError::Argument {
-            name: "--init",
-            value: "gt".to_string(),
-            expected: "ground-truth joints of the first frame that are not degenerate".to_string(),
+            name: option,
+            value: value.to_string(),
+            expected: "ground-truth joints that are not degenerate".to_string(),
         })
+}
+
+/// The parts of an oracle as `ecpf run --oracle` names them: `all`, or a comma-separated list
+/// of `depth`, `position`, `orientation` and `joints`.
+pub fn oracle_name(parts: &ReferenceParts) -> String {
+    if *parts == ReferenceParts::ALL {
+        return "all".to_string();
+    }
+    let named = [
+        (parts.depth && !parts.position, "depth"),
+        (parts.position, "position"),
+        (parts.orientation, "orientation"),
+        (parts.joints, "joints"),
+    ];
+    named
+        .iter()
+        .filter(|(on, _)| *on)
+        .map(|(_, name)| *name)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// Parses `ecpf run --oracle`'s value (see [`oracle_name`]); `None` for an unknown or empty
+/// list.
+pub fn parse_oracle(value: &str) -> Option<ReferenceParts> {
+    let mut parts = ReferenceParts::default();
+    for name in value.split(',').map(str::trim) {
+        match name {
+            "all" => parts = ReferenceParts::ALL,
+            "depth" => parts.depth = true,
+            "position" => {
+                parts.position = true;
+                parts.depth = true;
+            }
+            "orientation" => parts.orientation = true,
+            "joints" => parts.joints = true,
+            _ => return None,
+        }
+    }
+    Some(parts)
 }

@@ -27,7 +27,8 @@ pub struct SequenceInfo {
     pub background_count: usize,
     /// Whether precomputed foreground masks come with the frames.
     pub has_masks: bool,
-    /// Whether ground truth exists (it is read only by evaluation and `--init gt`).
+    /// Whether ground truth exists (it is read only by evaluation, `--init gt` and the
+    /// `--oracle` diagnosis).
     pub has_ground_truth: bool,
 }
 
@@ -72,6 +73,7 @@ pub trait FrameSource {
     fn background(&mut self, camera: usize, index: usize) -> Result<DynamicImage>;
 
     /// Ground-truth joints of frame `number`, `None` where the take has none (missing or
-    /// invalid motion capture). For evaluation and `--init gt` only: a tracker never calls it.
+    /// invalid motion capture). For evaluation, `--init gt` and the `--oracle` diagnosis only: a
+    /// tracker never calls it.
     fn ground_truth(&mut self, number: i64) -> Result<Option<Joints>>;
 }

@@ -47,5 +47,6 @@ pub use shape_context::*;
 pub use shapeme::{MAX_TRAINING_DESCRIPTORS, ShapemeCodebook, chi_squared};
 pub use tps::ThinPlateSpline;
 pub use tracker::{
-    FilterKind, FrameResult, StepTimes, Tracker, TrackerConfig, TravelConfig, ViewInput,
+    FilterKind, FrameResult, ReferenceParts, StepTimes, Tracker, TrackerConfig, TravelConfig,
+    ViewInput,
 };

@@ -39,6 +39,15 @@
 //! compared) count in the frame's `likelihood_evaluations`. Before the first initialisation
 //! (no `initial_pose`, no `--init gt`), frames wait for a confident exemplar estimate and
 //! produce no estimate.
+//!
+//! # Diagnosis: the exemplar estimate from a reference
+//!
+//! How much each part of `x̂_matched,t` limits the filter is measured by replacing that part
+//! with the truth's and tracking again ([`Tracker::set_exemplar_reference`],
+//! [`ReferenceParts`]; `ecpf run --oracle`): the distance along camera 0's line of sight, the
+//! whole root position, the root orientation, or the joint angles. Everything else (the
+//! matching, its confidence, the transition, the likelihood) runs as usual. The figures are
+//! ceilings, never results: the truth is read only when a caller hands it over.
 
 use ecpf_core::{
     AnnealedParticleFilter, AnnealingConfig, BlendConfig, BodyModel, BodyState, Camera,
@@ -399,6 +408,64 @@ enum Filter {
     Apf(Box<AnnealedParticleFilter<STATE_DIM>>),
 }
 
+/// Parts of the exemplar estimate `x̂_matched,t` that a diagnosis replaces by a reference
+/// state (see the module docs). Never for results.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ReferenceParts {
+    /// The pelvis's distance along camera 0's viewing ray through the estimate's pelvis: the
+    /// estimate's root moves along that ray to the reference's distance, so its place in
+    /// camera 0's image is kept.
+    pub depth: bool,
+    /// The whole root translation (so also the depth).
+    pub position: bool,
+    /// The root's yaw, pitch and roll.
+    pub orientation: bool,
+    /// The joint angles (every value after the root's six).
+    pub joints: bool,
+}
+
+impl ReferenceParts {
+    /// Every part: the estimate becomes the reference.
+    pub const ALL: Self = Self {
+        depth: true,
+        position: true,
+        orientation: true,
+        joints: true,
+    };
+
+    /// `estimate` with the parts taken from `reference`; the depth is measured from
+    /// `camera_center_in_world` (camera 0's centre).
+    pub fn replace(
+        &self,
+        estimate: &BodyState,
+        reference: &BodyState,
+        camera_center_in_world: &Pt3,
+    ) -> BodyState {
+        let mut out = *estimate;
+        let root = |s: &BodyState| Pt3::new(s[dof::ROOT_X], s[dof::ROOT_Y], s[dof::ROOT_Z]);
+        if self.position {
+            out.fixed_rows_mut::<3>(dof::ROOT_X)
+                .copy_from(&reference.fixed_rows::<3>(dof::ROOT_X));
+        } else if self.depth
+            && let Some(ray) = (root(estimate) - camera_center_in_world).try_normalize(1e-9)
+        {
+            let shift = ray * (root(reference) - root(estimate)).dot(&ray);
+            for (i, v) in shift.iter().enumerate() {
+                out[dof::ROOT_X + i] += v;
+            }
+        }
+        if self.orientation {
+            out.fixed_rows_mut::<3>(dof::ROOT_YAW)
+                .copy_from(&reference.fixed_rows::<3>(dof::ROOT_YAW));
+        }
+        if self.joints {
+            out.rows_mut(dof::NECK_FLEX, STATE_DIM - dof::NECK_FLEX)
+                .copy_from(&reference.rows(dof::NECK_FLEX, STATE_DIM - dof::NECK_FLEX));
+        }
+        out
+    }
+}
+
 /// A tracker of one person over a sequence.
 pub struct Tracker {
     config: TrackerConfig,
@@ -413,6 +480,8 @@ pub struct Tracker {
     edge_scratch: EdgeScratch,
     views: Vec<ViewObservation>,
     frames: u64,
+    /// The reference for the next frame's exemplar estimate (diagnosis only).
+    exemplar_reference: Option<(BodyState, ReferenceParts)>,
     /// The time of the last [`Tracker::step_at`], s.
     last_time_s: Option<Real>,
 }
@@ -470,6 +539,7 @@ impl Tracker {
             edge_scratch: EdgeScratch::new(),
             views: Vec::new(),
             frames: 0,
+            exemplar_reference: None,
             last_time_s: None,
         })
     }
@@ -499,6 +569,13 @@ impl Tracker {
     /// silhouettes as the likelihood saw them.
     pub fn observations(&self) -> &[ViewObservation] {
         &self.views
+    }
+
+    /// For the next frame only, replaces `parts` of EC-PF's exemplar estimate `x̂_matched,t`
+    /// (when the frame gives one) by those of `reference`, such as the truth's state: a
+    /// diagnosis of what limits the filter (see the module docs), never for results.
+    pub fn set_exemplar_reference(&mut self, reference: &BodyState, parts: ReferenceParts) {
+        self.exemplar_reference = Some((*reference, parts));
     }
 
     /// The particles, once initialised.
@@ -611,6 +688,13 @@ impl Tracker {
             judged = est.candidates().len();
             exemplar = self.judge_candidates(est.candidates()).or(exemplar);
         }
+        if let (Some((reference, parts)), Some(e)) =
+            (self.exemplar_reference.take(), exemplar.as_mut())
+        {
+            e.state = parts.replace(&e.state, &reference, &camera0_center);
+            e.joints_in_world = self.model.forward_kinematics(&e.state).joints_in_world;
+        }
+        self.exemplar_reference = None;
         let t2 = std::time::Instant::now();
         let mut times = StepTimes {
             observe_s,
@@ -915,5 +999,63 @@ mod tests {
         }
         // Across a long gap the exemplar's move is taken almost fully.
         assert!(Tracker::trust_over(0.3, 25.0) > 0.999);
+    }
+
+    #[test]
+    fn a_reference_replaces_only_the_parts_named() {
+        let estimate = BodyState::from_fn(|i, _| 0.01 * i as Real + 0.5);
+        let reference = BodyState::from_fn(|i, _| -0.02 * i as Real - 0.3);
+        let eye = Pt3::new(2.0, -6.0, 1.9);
+        let root = |s: &BodyState| Pt3::new(s[0], s[1], s[2]);
+        let replace = |parts: ReferenceParts| parts.replace(&estimate, &reference, &eye);
+        assert_eq!(replace(ReferenceParts::default()), estimate);
+        assert_eq!(replace(ReferenceParts::ALL), reference);
+
+        // Depth: the root slides along the ray from the camera through it, to the reference's
+        // distance along that ray; nothing else moves.
+        let depth = replace(ReferenceParts {
+            depth: true,
+            ..ReferenceParts::default()
+        });
+        let ray = (root(&estimate) - eye).try_normalize(1e-9).unwrap();
+        let moved = root(&depth) - eye;
+        assert!(moved.cross(&ray).norm() < 1e-12 * moved.norm());
+        let along = |p: Pt3| (p - eye).dot(&ray);
+        assert!((along(root(&depth)) - along(root(&reference))).abs() < 1e-12);
+        assert_ne!(root(&depth), root(&reference));
+        assert_eq!(
+            depth.rows(3, STATE_DIM - 3),
+            estimate.rows(3, STATE_DIM - 3)
+        );
+
+        let position = replace(ReferenceParts {
+            position: true,
+            ..ReferenceParts::default()
+        });
+        assert_eq!(root(&position), root(&reference));
+        assert_eq!(
+            position.rows(3, STATE_DIM - 3),
+            estimate.rows(3, STATE_DIM - 3)
+        );
+
+        let turned = replace(ReferenceParts {
+            orientation: true,
+            joints: true,
+            ..ReferenceParts::default()
+        });
+        assert_eq!(root(&turned), root(&estimate));
+        assert_eq!(
+            turned.rows(3, STATE_DIM - 3),
+            reference.rows(3, STATE_DIM - 3)
+        );
+        let orientation = replace(ReferenceParts {
+            orientation: true,
+            ..ReferenceParts::default()
+        });
+        assert_eq!(orientation.rows(3, 3), reference.rows(3, 3));
+        assert_eq!(
+            orientation.rows(dof::NECK_FLEX, STATE_DIM - dof::NECK_FLEX),
+            estimate.rows(dof::NECK_FLEX, STATE_DIM - dof::NECK_FLEX)
+        );
     }
 }
