@@ -503,7 +503,8 @@ impl FrameSink for ExemplarErrors {
 
 /// The `--oracle` diagnosis: with every part of the exemplar estimate taken from the truth,
 /// the filter gets the truth (up to IK) and tracks far better than on its own estimates; with
-/// the distance alone, the pelvis's distance improves and the estimate keeps its own posture.
+/// the distance alone, the pelvis's distance improves and the estimate keeps its own posture;
+/// choosing the candidate nearest the truth gives a nearer estimate than the likelihood's.
 #[test]
 fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
     use ecpf_vision::ReferenceParts;
@@ -520,8 +521,17 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
         depth: true,
         ..ReferenceParts::default()
     };
+    let nearest_candidate = ReferenceParts {
+        candidate: true,
+        ..ReferenceParts::default()
+    };
     let mut runs = Vec::new();
-    for oracle in [None, Some(depth_only), Some(ReferenceParts::ALL)] {
+    for oracle in [
+        None,
+        Some(depth_only),
+        Some(ReferenceParts::ALL),
+        Some(nearest_candidate),
+    ] {
         let matcher = ExemplarMatcher::new(set.clone(), MatchParams::default()).unwrap();
         let mut tracker = Tracker::new(
             TrackerConfig::default(),
@@ -566,7 +576,7 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
         );
         runs.push(run);
     }
-    let [plain, depth, all] = [runs[0], runs[1], runs[2]];
+    let [plain, depth, all, nearest] = [runs[0], runs[1], runs[2], runs[3]];
     // Everything from the truth: the estimate is the truth's IK, to a millimetre.
     assert!(all.3 < 1.0, "the true estimate is {:.1} mm off", all.3);
     assert!(
@@ -593,5 +603,12 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
         "the filter's pelvis distance: {:.0} mm against {:.0}",
         depth.1,
         plain.1
+    );
+    // The candidate nearest the truth is nearer than the likelihood's choice, but is not it.
+    assert!(
+        nearest.2 < plain.2 && nearest.2 > 20.0,
+        "the nearest candidate: {:.0} mm against {:.0}",
+        nearest.2,
+        plain.2
     );
 }

@@ -235,8 +235,9 @@ struct RunArgs {
     #[command(flatten)]
     smoothing: SmoothingArgs,
     /// Diagnosis only: take these parts of EC-PF's per-frame exemplar estimate from the
-    /// ground truth (all, or a list of depth, position, orientation, joints) to measure what
-    /// they cost; the figures are ceilings, not results.
+    /// ground truth (all, or a list of depth, position, orientation, joints, and candidate:
+    /// the candidate nearest the truth) to measure what they cost; the figures are ceilings,
+    /// not results.
     #[arg(long, value_name = "PARTS")]
     oracle: Option<String>,
     /// Replace existing outputs.
@@ -710,7 +711,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .map(|value| {
             let parts = ecpf_cli::run::parse_oracle(value).ok_or_else(|| {
                 BadInput(anyhow::anyhow!(
-                    "--oracle {value}: expected all, or a comma-separated list of depth, position, orientation and joints"
+                    "--oracle {value}: expected all, or a comma-separated list of depth, position, orientation, joints and candidate"
                 ))
             })?;
             if tracker_config.filter != FilterKind::Ecpf {

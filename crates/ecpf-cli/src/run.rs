@@ -584,7 +584,7 @@ fn tracker_model_ik(
 }
 
 /// The parts of an oracle as `ecpf run --oracle` names them: `all`, or a comma-separated list
-/// of `depth`, `position`, `orientation` and `joints`.
+/// of `depth`, `position`, `orientation`, `joints` and `candidate`.
 pub fn oracle_name(parts: &ReferenceParts) -> String {
     if *parts == ReferenceParts::ALL {
         return "all".to_string();
@@ -594,6 +594,7 @@ pub fn oracle_name(parts: &ReferenceParts) -> String {
         (parts.position, "position"),
         (parts.orientation, "orientation"),
         (parts.joints, "joints"),
+        (parts.candidate, "candidate"),
     ];
     named
         .iter()
@@ -617,6 +618,7 @@ pub fn parse_oracle(value: &str) -> Option<ReferenceParts> {
             }
             "orientation" => parts.orientation = true,
             "joints" => parts.joints = true,
+            "candidate" => parts.candidate = true,
             _ => return None,
         }
     }

@@ -45,14 +45,16 @@
 //! How much each part of `x̂_matched,t` limits the filter is measured by replacing that part
 //! with the truth's and tracking again ([`Tracker::set_exemplar_reference`],
 //! [`ReferenceParts`]; `ecpf run --oracle`): the distance along camera 0's line of sight, the
-//! whole root position, the root orientation, or the joint angles. Everything else (the
-//! matching, its confidence, the transition, the likelihood) runs as usual. The figures are
-//! ceilings, never results: the truth is read only when a caller hands it over.
+//! whole root position, the root orientation, or the joint angles; or the choice among the
+//! estimator's candidates, the one nearest the truth. Everything else (the matching, its
+//! confidence, the transition, the likelihood) runs as usual. The figures are ceilings, never
+//! results: the truth is read only when a caller hands it over.
 
 use ecpf_core::{
     AnnealedParticleFilter, AnnealingConfig, BlendConfig, BodyModel, BodyState, Camera,
     ConditionalTransition, FilterConfig, JOINT_COUNT, JointAnglePrior, ParticleFilter, ParticleSet,
     Pt3, RandomWalk, Real, STATE_DIM, StateVector, Vec2, dof, match_confidence,
+    mean_joint_error_mm,
 };
 use image::GrayImage;
 
@@ -422,6 +424,10 @@ pub struct ReferenceParts {
     pub orientation: bool,
     /// The joint angles (every value after the root's six).
     pub joints: bool,
+    /// Instead of the likelihood's judgement of the estimator's candidates, the candidate
+    /// whose state is nearest the reference (mean joint error) is taken; the parts above are then replaced
+    /// in it. A frame with a single candidate keeps it.
+    pub candidate: bool,
 }
 
 impl ReferenceParts {
@@ -431,6 +437,7 @@ impl ReferenceParts {
         position: true,
         orientation: true,
         joints: true,
+        candidate: false,
     };
 
     /// `estimate` with the parts taken from `reference`; the depth is measured from
@@ -680,21 +687,35 @@ impl Tracker {
         let mut exemplar = estimated?;
         let mut judged = 0;
         let t_judge = std::time::Instant::now();
+        let reference = self.exemplar_reference.take();
         if let Some(est) = &self.estimator
             && self.config.filter == FilterKind::Ecpf
             && exemplar.is_some()
             && est.candidates().len() > 1
         {
-            judged = est.candidates().len();
-            exemplar = self.judge_candidates(est.candidates()).or(exemplar);
+            exemplar = match reference {
+                Some((reference, parts)) if parts.candidate => {
+                    let truth = self.model.forward_kinematics(&reference).joints_in_world;
+                    let error = |c: &PoseEstimate| {
+                        let joints = self.model.forward_kinematics(&c.state).joints_in_world;
+                        mean_joint_error_mm(&joints, &truth)
+                    };
+                    est.candidates()
+                        .iter()
+                        .min_by(|a, b| error(a).total_cmp(&error(b)))
+                        .cloned()
+                }
+                _ => {
+                    judged = est.candidates().len();
+                    self.judge_candidates(est.candidates())
+                }
+            }
+            .or(exemplar);
         }
-        if let (Some((reference, parts)), Some(e)) =
-            (self.exemplar_reference.take(), exemplar.as_mut())
-        {
+        if let (Some((reference, parts)), Some(e)) = (reference, exemplar.as_mut()) {
             e.state = parts.replace(&e.state, &reference, &camera0_center);
             e.joints_in_world = self.model.forward_kinematics(&e.state).joints_in_world;
         }
-        self.exemplar_reference = None;
         let t2 = std::time::Instant::now();
         let mut times = StepTimes {
             observe_s,
@@ -1010,6 +1031,12 @@ mod tests {
         let replace = |parts: ReferenceParts| parts.replace(&estimate, &reference, &eye);
         assert_eq!(replace(ReferenceParts::default()), estimate);
         assert_eq!(replace(ReferenceParts::ALL), reference);
+        // The choice of candidate is the tracker's, not a part of the state.
+        let choice = ReferenceParts {
+            candidate: true,
+            ..ReferenceParts::default()
+        };
+        assert_eq!(replace(choice), estimate);
 
         // Depth: the root slides along the ray from the camera through it, to the reference's
         // distance along that ray; nothing else moves.
