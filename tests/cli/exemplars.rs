@@ -19,7 +19,8 @@ use rand::SeedableRng;
 use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 
-/// A set that builds in well under a second: 2 takes × 6 poses × 8 headings = 96 candidates.
+/// A set that builds in about a second: 2 takes and their mirror images × 6 poses × 8
+/// headings = 192 candidates.
 fn small_params() -> BuildParams {
     BuildParams {
         headings: 8,
@@ -71,7 +72,7 @@ fn building_twice_gives_identical_bytes() {
     assert_eq!(set.to_bytes(), again.to_bytes());
     assert_eq!(provenance, &provenance_again);
     assert_eq!(provenance.kept, 24);
-    assert_eq!(provenance.candidates + provenance.rejected, 96);
+    assert_eq!(provenance.candidates + provenance.rejected, 192);
     // Views: the camera's elevation above the pelvis and its distance.
     for e in set.exemplars() {
         let elevation = e.view.elevation_rad.to_degrees();
@@ -195,7 +196,7 @@ fn k_medoids_keeps_target_distinct_exemplars_that_cover_the_candidates() {
     .unwrap()
     .0;
     let candidates = all.exemplars();
-    assert_eq!(candidates.len(), 96);
+    assert_eq!(candidates.len(), 192);
     let objective = |kept: &[&ecpf_vision::Exemplar]| {
         candidates
             .iter()
@@ -304,6 +305,14 @@ fn the_cache_is_written_once_then_loaded() {
     let name = cache_file_name(&other).unwrap();
     assert_ne!(name, cache_file_name(&params).unwrap());
     assert!(name.contains("-v1-"), "{name}");
+    let unmirrored = BuildParams {
+        mirror: false,
+        ..params.clone()
+    };
+    assert_ne!(
+        cache_file_name(&unmirrored).unwrap(),
+        cache_file_name(&params).unwrap()
+    );
 
     // A corrupted cache file is rebuilt.
     std::fs::write(&file, b"ECPFEXM\0garbage").unwrap();
@@ -332,8 +341,9 @@ fn info_text_summarises_the_set() {
         "points per exemplar: min 100",
         "heading",
         "walk seed 101:",
+        "walk seed 101 mirrored:",
         "provenance:",
-        "\"candidates\": 96",
+        "\"candidates\": 192",
     ] {
         assert!(text.contains(needle), "{needle} missing from\n{text}");
     }
@@ -342,10 +352,10 @@ fn info_text_summarises_the_set() {
     assert!(!bare.contains("provenance"), "{bare}");
 }
 
-/// The default set (about 40 s in release): 2 400 medoids of every heading, with coverage.
+/// The default set (about 2 minutes in release): 2 400 medoids of every heading, with coverage.
 /// Run with `--ignored`; prints the build time and the provenance.
 #[test]
-#[ignore = "builds the default set (about 40 s in release)"]
+#[ignore = "builds the default set (about 2 minutes in release)"]
 fn the_default_set_builds_with_2400_exemplars() {
     let start = std::time::Instant::now();
     let (set, provenance) = build_exemplar_set(&BuildParams::default()).unwrap();

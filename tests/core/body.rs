@@ -118,6 +118,34 @@ proptest! {
 
 proptest! {
     #[test]
+    fn the_mirror_image_reflects_the_joints_and_swaps_the_sides(state in body_state()) {
+        let model = BodyModel::default();
+        let mut s = state;
+        // Away from the IK's singular configurations, as below.
+        for bend in [dof::L_ELBOW_FLEX, dof::R_ELBOW_FLEX, dof::L_KNEE_FLEX, dof::R_KNEE_FLEX] {
+            s[bend] = s[bend].max(0.2);
+        }
+        s[dof::ROOT_PITCH] = s[dof::ROOT_PITCH].clamp(-1.2, 1.2);
+        let mirrored = model.mirrored(&s).unwrap();
+        let joints = model.forward_kinematics(&s).joints_in_world;
+        let got = model.forward_kinematics(&mirrored).joints_in_world;
+        // The sagittal plane: vertical, through the pelvis, along the facing.
+        let facing = ecpf_core::facing_on_ground(&s);
+        let across = ecpf_core::Vec3::new(facing.y, -facing.x, 0.0);
+        let pelvis = joints[Joint::Pelvis.index()];
+        for j in Joint::ALL {
+            let p = joints[j.mirrored().index()];
+            let want = p - across * (2.0 * (p - pelvis).dot(&across));
+            prop_assert!((got[j.index()] - want).norm() < 1e-6, "{:?}: {:?} vs {:?}", j, got[j.index()], want);
+        }
+        // It faces the same way and leans to the other side.
+        let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        prop_assert!(wrap(mirrored[dof::ROOT_YAW] - s[dof::ROOT_YAW]).abs() < 1e-6);
+        prop_assert!((mirrored[dof::ROOT_ROLL] + s[dof::ROOT_ROLL]).abs() < 1e-6);
+        prop_assert!((mirrored[dof::ROOT_PITCH] - s[dof::ROOT_PITCH]).abs() < 1e-6);
+    }
+
+    #[test]
     fn inverse_kinematics_reproduces_forward_kinematics(state in body_state()) {
         let model = BodyModel::default();
         let mut s = state;

@@ -23,6 +23,17 @@
 //! evaluation seed, so exemplars never come from the frames or ground truth of a sequence
 //! being evaluated.
 //!
+//! Each take is also used as its mirror image ([`BuildParams::mirror`],
+//! [`ecpf_core::BodyModel::mirrored`]: left and right swapped, reflected through the body's
+//! sagittal plane; labelled `… mirrored`). A take that circles one way leans into its turn by
+//! several degrees (the built-in walk by about 8°), and a person may turn either way, but
+//! every built-in training take happened to circle clockwise. The headline take (`walk`,
+//! seed 1) circles counter-clockwise, so every exemplar leaned the wrong way for it: its root roll
+//! was 4.4° off on average, the same sign on every frame. With the mirrored takes `walk` went
+//! from 106 to 78 mm (posture 63 to 47 mm with the pelvises aligned, pelvis distance 78 to
+//! 51 mm) and the nine held-apart takes from 955 to 869 mm (particle seed 0); mirroring every
+//! second pose instead, at the old candidate count, gave 88 and 890 mm.
+//!
 //! # Candidates
 //!
 //! From each take, [`BuildParams::frames_per_motion`] poses are taken evenly over the whole
@@ -44,7 +55,7 @@
 //!
 //! The candidates (thousands) are pruned to [`BuildParams::target`] medoids, actual
 //! exemplars. The full eq. (12) Hungarian cost for every pair is far too slow (≈ 1 ms a pair
-//! for 100 × 100 points: hours for the 37 million pairs of the default's 8 640 candidates),
+//! for 100 × 100 points: hours for the 149 million pairs of the default's 17 280 candidates),
 //! and even Mori, Belongie & Malik's representative-shape-context distance, symmetrised, costs
 //! `2·r·n` eq. (11) evaluations a pair (r = 16, n = 100; [`shortlist`] scores ≈ 25 000
 //! candidates a second on two cores, so all pairs would take about 50 minutes). The pruning
@@ -64,7 +75,7 @@
 //!   identical shapes, exactly symmetric, at most about 1. It costs ≈ 0.5 µs a pair on one
 //!   core (one vectorised pass over 900 bins, bound by the divisions): the full matrix of
 //!   5 760 candidates (`N²/2` pairs, `4 N²` = 133 MB) took 4.4 s on the shared 2-core box, and
-//!   the default's 8 640 (299 MB) take about 2.25 times as long.
+//!   the default's 17 280 (1.2 GB) take about 9 times as long.
 //!
 //! The medoids minimise the sum over candidates of the distance to their nearest medoid:
 //! seeded k-medoids++ initialisation ([`BuildParams::seed`]; D-weighted sampling), then
@@ -126,7 +137,7 @@ pub const CMU_EVALUATION_FILE: &str = "131_03.bvh";
 pub const MAX_SWAP_PASSES: usize = 16;
 
 /// Most candidates accepted (the pruning keeps an `N × N` matrix of `f32` distances).
-pub const MAX_CANDIDATES: usize = 12_000;
+pub const MAX_CANDIDATES: usize = 18_000;
 
 /// Margin inside the image that every joint of a candidate must keep, px.
 const JOINT_MARGIN_PX: Real = 4.0;
@@ -140,7 +151,7 @@ pub struct TrainingTake {
     pub seed: u64,
 }
 
-/// Everything that defines a built exemplar set. The default renders 8 640 candidates and
+/// Everything that defines a built exemplar set. The default renders 17 280 candidates and
 /// keeps 2 400 (see [`BuildParams::default`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BuildParams {
@@ -157,6 +168,9 @@ pub struct BuildParams {
     pub motions: Vec<TrainingTake>,
     /// Also train on [`CMU_TRAINING_FILES`] when the shared data folder is there.
     pub include_cmu: bool,
+    /// Also train on every take's mirror image (see the module docs), doubling the
+    /// candidates.
+    pub mirror: bool,
     /// The shared data folder; `None` looks for it as [`shared_dir`] does.
     pub shared_dir: Option<PathBuf>,
     /// Number of exemplars kept (2 400; the paper kept 400, see the module docs); all
@@ -172,10 +186,11 @@ impl Default for BuildParams {
     /// 36 headings (every 10°) × elevations 5° and 15° (the built-in rig sees the subject
     /// from 7–11°) × a distance of 5.5 m, 12 poses from each of walk, jog, turn and stop-go
     /// with seeds 101 and 102 and (when the shared folder is there) from each CMU training
-    /// walk: 72 renders a pose, 8 640 candidates (6 912 without CMU), 2 400 kept, 32 held
-    /// out for coverage. 36 s in release on two cores, with a peak of 0.5 GB (the distance
-    /// matrix). The earlier default (24 headings, 400 kept) took 33 s: ≈ 20 s rendering,
-    /// 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
+    /// walk, each also mirrored: 72 renders a pose, 17 280 candidates (13 824 without CMU),
+    /// 2 400 kept, 32 held out for coverage. 140 s in release on two cores, with a peak of
+    /// 1.6 GB (the distance matrix); without the mirrored takes 36 s and 0.5 GB. The earlier
+    /// default (24 headings, 400 kept, no mirror) took 33 s: ≈ 20 s rendering, 4.4 s
+    /// distance matrix, 0.3 s k-medoids, 1.3 s coverage.
     fn default() -> Self {
         let mut motions = Vec::new();
         for motion in [Motion::Walk, Motion::Jog, Motion::Turn, Motion::StopGo] {
@@ -190,6 +205,7 @@ impl Default for BuildParams {
             frames_per_motion: 12,
             motions,
             include_cmu: true,
+            mirror: true,
             shared_dir: None,
             target: 2400,
             holdout: 32,
@@ -486,6 +502,10 @@ fn load_takes(params: &BuildParams, cmu: &CmuFiles) -> Result<Vec<Take>> {
             states,
         });
     }
+    if params.mirror {
+        let mirrored: Vec<Take> = takes.iter().map(mirrored_take).collect::<Result<_>>()?;
+        takes.extend(mirrored);
+    }
     if takes.iter().all(|t| t.states.is_empty()) {
         return Err(SequenceError::Argument {
             name: "training takes",
@@ -494,6 +514,30 @@ fn load_takes(params: &BuildParams, cmu: &CmuFiles) -> Result<Vec<Take>> {
         });
     }
     Ok(takes)
+}
+
+/// `take` as its mirror image, labelled `… mirrored` ([`BodyModel::mirrored`]).
+fn mirrored_take(take: &Take) -> Result<Take> {
+    let states = take
+        .states
+        .iter()
+        .enumerate()
+        .map(|(frame, s)| {
+            take.model
+                .mirrored(s)
+                .ok_or_else(|| SequenceError::Argument {
+                    name: "training take",
+                    value: format!("{} frame {frame}", take.label),
+                    expected: "a pose whose mirror image solves by IK".to_string(),
+                })
+        })
+        .collect::<Result<_>>()?;
+    Ok(Take {
+        label: format!("{} mirrored", take.label),
+        seed: take.seed,
+        model: take.model.clone(),
+        states,
+    })
 }
 
 /// Frame indices of `count` poses spread evenly over `len` frames.
@@ -1374,7 +1418,7 @@ fn cache_key_with(params: &BuildParams, cmu: &CmuFiles) -> Result<u64> {
         text,
         "ecpf exemplars builder {BUILDER_VERSION} format {EXEMPLAR_FORMAT_VERSION}\n\
          features {:?}\nheadings {}\nelevations {:?}\ndistances {:?}\nframes {}\n\
-         motions {:?}\ncmu {}\ntarget {}\nholdout {}\nseed {}\n",
+         motions {:?}\ncmu {}\nmirror {}\ntarget {}\nholdout {}\nseed {}\n",
         FeatureParams::default(),
         params.headings,
         params.elevations_deg,
@@ -1382,6 +1426,7 @@ fn cache_key_with(params: &BuildParams, cmu: &CmuFiles) -> Result<u64> {
         params.frames_per_motion,
         motions,
         params.include_cmu,
+        params.mirror,
         params.target,
         params.holdout,
         params.seed,

@@ -871,6 +871,23 @@ impl BodyModel {
         self.inverse_kinematics_with_root(joints_in_world, None, fallback)
     }
 
+    /// The body's mirror image: `state`'s joints reflected through the body's own sagittal
+    /// plane (vertical, through the pelvis, along its facing) with left and right renamed,
+    /// solved back to a state ([`BodyModel::inverse_kinematics`], `state` as the fallback
+    /// for the twists that joints leave open). Its pelvis stays where it is and it faces the
+    /// same way; a lean or a turn to one side becomes one to the other. `None` when the IK
+    /// does (degenerate joints).
+    pub fn mirrored(&self, state: &BodyState) -> Option<BodyState> {
+        let joints = self.forward_kinematics(state).joints_in_world;
+        let pelvis = joints[Joint::Pelvis.index()];
+        let facing = facing_on_ground(state);
+        // The sagittal plane's normal: the body's left-right axis on the floor.
+        let across = Vec3::new(facing.y, -facing.x, 0.0);
+        let reflected = joints.map(|p| p - across * (2.0 * (p - pelvis).dot(&across)));
+        let renamed = Joint::ALL.map(|j| reflected[j.mirrored().index()]);
+        self.inverse_kinematics(&renamed, state)
+    }
+
     /// [`BodyModel::inverse_kinematics`] with the root orientation given
     /// (`world_from_pelvis`) instead of measured from the spine and hip line, for when it is
     /// known better than those short segments tell (e.g. from a matched exemplar). The limbs
