@@ -330,21 +330,28 @@ fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
     let scratch = crate::Scratch::new("exemplar-columns");
     let exemplars = scratch.path().join("small.ecpfx");
     std::fs::write(&exemplars, crate::exemplars::small_set().0.to_bytes()).unwrap();
-    let out = scratch.path().join("results");
-    run_ok(&[
-        "run",
-        "--seq",
-        "walk",
-        "--frames",
-        "1..8",
-        "--exemplars",
-        exemplars.to_str().unwrap(),
-        "--particles",
-        "60",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    // Eight frames of EC-PF with the small set into `scratch/name`, with `extra` flags.
+    let run_into = |name: &str, extra: &[&str]| {
+        let out = scratch.path().join(name);
+        let mut args = vec![
+            "run",
+            "--seq",
+            "walk",
+            "--frames",
+            "1..8",
+            "--exemplars",
+            exemplars.to_str().unwrap(),
+            "--particles",
+            "60",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        run_ok(&args);
+        out
+    };
+    let out = run_into("results", &[]);
     let (header, rows) = csv_rows(&out.join("errors.csv"));
     let (error, depth) = (
         column(&header, "exemplar_error_mm"),
@@ -382,23 +389,7 @@ fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
 
     // The `--oracle depth` diagnosis: the exemplar estimate's distance is the truth's, and the
     // summary says so.
-    let oracle_out = scratch.path().join("oracle");
-    run_ok(&[
-        "run",
-        "--seq",
-        "walk",
-        "--frames",
-        "1..8",
-        "--exemplars",
-        exemplars.to_str().unwrap(),
-        "--particles",
-        "60",
-        "--quiet",
-        "--oracle",
-        "depth",
-        "--out",
-        oracle_out.to_str().unwrap(),
-    ]);
+    let oracle_out = run_into("oracle", &["--oracle", "depth"]);
     assert_eq!(summary(&oracle_out)["oracle"], "depth");
     let (header, rows) = csv_rows(&oracle_out.join("errors.csv"));
     let (error, depth) = (

@@ -144,17 +144,23 @@ fn ecpf_learns_its_joint_prior_from_the_exemplar_poses_and_the_baselines_do_not(
     );
 }
 
-#[test]
-fn ecpf_beats_the_classic_pf_on_a_short_walk() {
-    let set = small_exemplars();
-    let mut take = synth::builtin("walk", 1).unwrap();
+/// The built-in `walk` (take seed 1), its description and its source frames 1 to `last`.
+fn walk_frames(last: i64) -> (synth::SyntheticTake, ecpf_cli::SequenceInfo, Vec<i64>) {
+    let take = synth::builtin("walk", 1).unwrap();
     let info = take.info().clone();
     let frames = FrameSelection {
-        frames: Some((1, 90)),
+        frames: Some((1, last)),
         ..FrameSelection::default()
     }
     .apply(info.frame_start, info.frame_count)
     .unwrap();
+    (take, info, frames)
+}
+
+#[test]
+fn ecpf_beats_the_classic_pf_on_a_short_walk() {
+    let set = small_exemplars();
+    let (mut take, info, frames) = walk_frames(90);
     let mut means = Vec::new();
     for filter in [FilterKind::Ecpf, FilterKind::Pf] {
         let config = TrackerConfig {
@@ -509,14 +515,7 @@ impl FrameSink for ExemplarErrors {
 fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
     use ecpf_vision::ReferenceParts;
     let set = small_exemplars();
-    let mut take = synth::builtin("walk", 1).unwrap();
-    let info = take.info().clone();
-    let frames = FrameSelection {
-        frames: Some((1, 60)),
-        ..FrameSelection::default()
-    }
-    .apply(info.frame_start, info.frame_count)
-    .unwrap();
+    let (mut take, info, frames) = walk_frames(60);
     let depth_only = ReferenceParts {
         depth: true,
         ..ReferenceParts::default()
@@ -611,4 +610,33 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
         nearest.2,
         plain.2
     );
+}
+
+#[test]
+fn oracle_part_names_parse_and_print_back() {
+    use ecpf_cli::run::{oracle_name, parse_oracle};
+    for name in [
+        "all",
+        "depth",
+        "position",
+        "orientation",
+        "joints",
+        "candidate",
+        "depth,orientation",
+        "position,joints,candidate",
+    ] {
+        let parts = parse_oracle(name).unwrap();
+        assert_eq!(oracle_name(&parts), name);
+    }
+    // Order, spaces and repeats do not matter; position includes the depth.
+    assert_eq!(
+        parse_oracle(" joints , depth,joints"),
+        parse_oracle("depth,joints")
+    );
+    assert_eq!(parse_oracle("depth,position"), parse_oracle("position"));
+    assert_eq!(parse_oracle("candidate,all"), parse_oracle("all,candidate"));
+    assert!(parse_oracle("all,candidate").unwrap().candidate);
+    for bad in ["", "feet", "depth,", "depth;joints"] {
+        assert_eq!(parse_oracle(bad), None, "{bad:?}");
+    }
 }

@@ -116,16 +116,26 @@ proptest! {
     }
 }
 
+/// `state` kept away from the singular configurations the IK documents: straight limbs (twist
+/// unobservable) and root pitch at ±90°.
+fn away_from_ik_singularities(mut s: BodyState) -> BodyState {
+    for bend in [
+        dof::L_ELBOW_FLEX,
+        dof::R_ELBOW_FLEX,
+        dof::L_KNEE_FLEX,
+        dof::R_KNEE_FLEX,
+    ] {
+        s[bend] = s[bend].max(0.2);
+    }
+    s[dof::ROOT_PITCH] = s[dof::ROOT_PITCH].clamp(-1.2, 1.2);
+    s
+}
+
 proptest! {
     #[test]
     fn the_mirror_image_reflects_the_joints_and_swaps_the_sides(state in body_state()) {
         let model = BodyModel::default();
-        let mut s = state;
-        // Away from the IK's singular configurations, as below.
-        for bend in [dof::L_ELBOW_FLEX, dof::R_ELBOW_FLEX, dof::L_KNEE_FLEX, dof::R_KNEE_FLEX] {
-            s[bend] = s[bend].max(0.2);
-        }
-        s[dof::ROOT_PITCH] = s[dof::ROOT_PITCH].clamp(-1.2, 1.2);
+        let s = away_from_ik_singularities(state);
         let mirrored = model.mirrored(&s).unwrap();
         let joints = model.forward_kinematics(&s).joints_in_world;
         let got = model.forward_kinematics(&mirrored).joints_in_world;
@@ -148,13 +158,7 @@ proptest! {
     #[test]
     fn inverse_kinematics_reproduces_forward_kinematics(state in body_state()) {
         let model = BodyModel::default();
-        let mut s = state;
-        // Keep away from the singular configurations the IK documents: straight limbs (twist
-        // unobservable) and root pitch at ±90°.
-        for bend in [dof::L_ELBOW_FLEX, dof::R_ELBOW_FLEX, dof::L_KNEE_FLEX, dof::R_KNEE_FLEX] {
-            s[bend] = s[bend].max(0.2);
-        }
-        s[dof::ROOT_PITCH] = s[dof::ROOT_PITCH].clamp(-1.2, 1.2);
+        let s = away_from_ik_singularities(state);
         let joints = model.forward_kinematics(&s).joints_in_world;
         let mut fallback = BodyState::zeros();
         fallback[dof::NECK_TWIST] = s[dof::NECK_TWIST];

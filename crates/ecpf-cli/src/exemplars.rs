@@ -28,11 +28,11 @@
 //! sagittal plane; labelled `… mirrored`). A take that circles one way leans into its turn by
 //! several degrees (the built-in walk by about 8°), and a person may turn either way, but
 //! every built-in training take happened to circle clockwise. The headline take (`walk`,
-//! seed 1) circles counter-clockwise, so every exemplar leaned the wrong way for it: its root roll
-//! was 4.4° off on average, the same sign on every frame. With the mirrored takes `walk` went
-//! from 106 to 78 mm (posture 63 to 47 mm with the pelvises aligned, pelvis distance 78 to
-//! 51 mm) and the nine held-apart takes from 955 to 869 mm (particle seed 0); mirroring every
-//! second pose instead, at the old candidate count, gave 88 and 890 mm.
+//! seed 1) circles counter-clockwise, so every exemplar leaned the wrong way for it: its
+//! root roll was 4.4° off on average, the same sign on every frame. With the mirrored takes
+//! `walk` went from 106 to 78 mm (posture 63 to 47 mm with the pelvises aligned, pelvis
+//! distance 78 to 51 mm) and the nine held-apart takes from 955 to 869 mm (particle seed 0);
+//! mirroring every second pose instead, at the old candidate count, gave 88 and 890 mm.
 //!
 //! # Candidates
 //!

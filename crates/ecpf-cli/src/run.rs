@@ -610,7 +610,12 @@ pub fn parse_oracle(value: &str) -> Option<ReferenceParts> {
     let mut parts = ReferenceParts::default();
     for name in value.split(',').map(str::trim) {
         match name {
-            "all" => parts = ReferenceParts::ALL,
+            "all" => {
+                parts = ReferenceParts {
+                    candidate: parts.candidate,
+                    ..ReferenceParts::ALL
+                }
+            }
             "depth" => parts.depth = true,
             "position" => {
                 parts.position = true;

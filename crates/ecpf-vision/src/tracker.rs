@@ -425,8 +425,8 @@ pub struct ReferenceParts {
     /// The joint angles (every value after the root's six).
     pub joints: bool,
     /// Instead of the likelihood's judgement of the estimator's candidates, the candidate
-    /// whose state is nearest the reference (mean joint error) is taken; the parts above are then replaced
-    /// in it. A frame with a single candidate keeps it.
+    /// whose state is nearest the reference (mean joint error) is taken; the parts above are
+    /// then replaced in it. A frame with a single candidate keeps it.
     pub candidate: bool,
 }
 
@@ -695,10 +695,10 @@ impl Tracker {
         {
             exemplar = match reference {
                 Some((reference, parts)) if parts.candidate => {
-                    let truth = self.model.forward_kinematics(&reference).joints_in_world;
+                    let wanted = self.model.forward_kinematics(&reference).joints_in_world;
                     let error = |c: &PoseEstimate| {
                         let joints = self.model.forward_kinematics(&c.state).joints_in_world;
-                        mean_joint_error_mm(&joints, &truth)
+                        mean_joint_error_mm(&joints, &wanted)
                     };
                     est.candidates()
                         .iter()
