@@ -409,8 +409,9 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// floor cues, the mirror reading and the likelihood's choice among exemplar candidates; the
 /// PF's figure moves with every change to the shared likelihood: 663 mm before the stance and
 /// arm priors, 844 mm before the floor-contact prior). The bound on EC-PF, 160 mm, the
-/// measured figure plus about 20 %, is a guard against regressions, far above the paper's
-/// 80 mm, which EC-PF does not reach yet (README, Status). The PF must stay at least 2× worse,
+/// measured figure plus about 20 %, is a guard against regressions, far above issue 5's
+/// 80 mm, which EC-PF with the default exemplar set meets on the whole take (69 mm, README,
+/// Status) but not with this test's small set of one walk. The PF must stay at least 2× worse,
 /// the issue's target ratio (measured 7.3×). Smoothed offline (σ 0.1 s, across the gap by
 /// time), EC-PF's trajectory must be at least 5 % better than the filter's own (measured
 /// 111 mm, 13 % better; the PF's 925 mm).
