@@ -1028,6 +1028,8 @@ mod tests {
         let reference = BodyState::from_fn(|i, _| -0.02 * i as Real - 0.3);
         let eye = Pt3::new(2.0, -6.0, 1.9);
         let root = |s: &BodyState| Pt3::new(s[0], s[1], s[2]);
+        // Everything after the root translation.
+        let rest = |s: &BodyState| s.rows(3, STATE_DIM - 3).into_owned();
         let replace = |parts: ReferenceParts| parts.replace(&estimate, &reference, &eye);
         assert_eq!(replace(ReferenceParts::default()), estimate);
         assert_eq!(replace(ReferenceParts::ALL), reference);
@@ -1050,20 +1052,14 @@ mod tests {
         let along = |p: Pt3| (p - eye).dot(&ray);
         assert!((along(root(&depth)) - along(root(&reference))).abs() < 1e-12);
         assert_ne!(root(&depth), root(&reference));
-        assert_eq!(
-            depth.rows(3, STATE_DIM - 3),
-            estimate.rows(3, STATE_DIM - 3)
-        );
+        assert_eq!(rest(&depth), rest(&estimate));
 
         let position = replace(ReferenceParts {
             position: true,
             ..ReferenceParts::default()
         });
         assert_eq!(root(&position), root(&reference));
-        assert_eq!(
-            position.rows(3, STATE_DIM - 3),
-            estimate.rows(3, STATE_DIM - 3)
-        );
+        assert_eq!(rest(&position), rest(&estimate));
 
         let turned = replace(ReferenceParts {
             orientation: true,
@@ -1071,10 +1067,7 @@ mod tests {
             ..ReferenceParts::default()
         });
         assert_eq!(root(&turned), root(&estimate));
-        assert_eq!(
-            turned.rows(3, STATE_DIM - 3),
-            reference.rows(3, STATE_DIM - 3)
-        );
+        assert_eq!(rest(&turned), rest(&reference));
         let orientation = replace(ReferenceParts {
             orientation: true,
             ..ReferenceParts::default()
