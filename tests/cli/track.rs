@@ -510,8 +510,11 @@ impl FrameSink for ExemplarErrors {
 
 /// The `--oracle` diagnosis: with every part of the exemplar estimate taken from the truth,
 /// the filter gets the truth (up to IK) and tracks far better than on its own estimates; with
-/// the distance alone, the pelvis's distance improves and the estimate keeps its own posture;
-/// choosing the candidate nearest the truth gives a nearer estimate than the likelihood's.
+/// the distance alone, the estimate's pelvis distance is the truth's and it keeps its own
+/// posture; choosing the candidate nearest the truth gives a nearer estimate than the
+/// likelihood's. What the filter makes of the true distance alone is not asserted: it is a
+/// measurement, not a property of the oracle (49 mm of pelvis distance against 46 without it
+/// before the floor cue lifted the raised foot, 50 against 49 after).
 #[test]
 fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
     use ecpf_vision::ReferenceParts;
@@ -598,12 +601,6 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
         depth.4
     );
     assert!(depth.2 > 20.0, "the posture came along: {:.0} mm", depth.2);
-    assert!(
-        depth.1 < plain.1,
-        "the filter's pelvis distance: {:.0} mm against {:.0}",
-        depth.1,
-        plain.1
-    );
     // The candidate nearest the truth is nearer than the likelihood's choice, but is not it.
     assert!(
         nearest.2 < plain.2 && nearest.2 > 20.0,

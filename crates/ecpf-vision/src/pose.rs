@@ -11,9 +11,11 @@
 //!   times the exemplar's pixels per metre, divided by the frame camera's focal length (the
 //!   silhouette-size check);
 //! - `s_ground` from the floor, when the camera is calibrated to the format's ground plane
-//!   `z = 0`: the ankle of the foot on the floor (the matched exemplar pose's lower ankle, both
-//!   in double support) is where its viewing ray meets the ankle's standing height, and the
-//!   pelvis lies nearer or deeper by the exemplar pose's own pelvis-to-ankle depth offset;
+//!   `z = 0`: the ankle of the foot on the floor (the matched exemplar pose's lower ankle) is
+//!   where its viewing ray meets the ankle's standing height, the other where its ray meets
+//!   that height plus the pose's own rise of that foot (weighted less, but both count in
+//!   double support), and the pelvis lies nearer or deeper by the exemplar pose's own
+//!   pelvis-to-ankle depth offset;
 //! - `s_perp` from the perpendicular torso/shoulder and torso/hip bones (§4.2.2).
 //!
 //! `s_ground` is used when it exists and agrees with `s_shape` within [`GROUND_AGREEMENT`]:
@@ -118,15 +120,18 @@ pub const GROUND_AGREEMENT: Real = 1.2;
 pub const STANCE_HEIGHT_M: Real = 0.03;
 
 /// The scale from the floor. A foot on the floor has its ankle at `ankle_height_m` over the
-/// world's ground plane (the format's z = 0), so the transferred ankle's viewing ray, cut at
-/// that height, gives the ankle's depth, and the pelvis is nearer or deeper than the ankle by
-/// the exemplar's own pelvis-to-ankle depth offset. Which foot is on the floor is the matched
-/// exemplar pose's: each ankle's estimate is weighted by `exp(−h / STANCE_HEIGHT_M)`, `h` its
-/// height in `ankle_height_above_lower_m` over the pose's lower ankle, so both count in double
-/// support. (Taking the nearer of the two, since the ray of a raised foot meets the floor
-/// height beyond it, favours whichever estimate errs nearer: on walk it put the pelvis 7 cm
-/// nearer the camera than the truth on average.) `None` when neither ray descends to the
-/// floor in front of the camera.
+/// world's ground plane (the format's z = 0), and the other ankle is as far above that as the
+/// matched exemplar's pose has it above its lower ankle (`ankle_height_above_lower_m`); so
+/// each transferred ankle's viewing ray, cut at its height, gives that ankle's depth, and the
+/// pelvis is nearer or deeper than the ankle by the exemplar's own pelvis-to-ankle depth
+/// offset. The lower foot's estimate counts most: each is weighted by
+/// `exp(−h / STANCE_HEIGHT_M)`, `h` its height over the pose's lower ankle, so both count in
+/// double support. (Cutting a raised foot's ray at the standing height instead, as before,
+/// put the pelvis too far, where that ray meets the floor's height: walk 78 / 69 / 66 mm
+/// against 67 / 68 / 68 now, particle seeds 0 / 1 / 2, and the nine held-apart takes 869 /
+/// 862 / 866 against 863 / 852 / 819. Taking the nearer of the two estimates, earlier still,
+/// favoured whichever errs nearer: on walk it put the pelvis 7 cm nearer the camera than the
+/// truth on average.) `None` when neither ray descends to the floor in front of the camera.
 fn ground_scale(
     joints_px: &[Pt2; JOINT_COUNT],
     relative_depth_m: &[Real; JOINT_COUNT],
@@ -144,9 +149,10 @@ fn ground_scale(
             if ray.z >= -1e-6 {
                 return None;
             }
-            let t = (ankle_height_m - center.z) / ray.z;
+            let above = above.max(0.0);
+            let t = (ankle_height_m + above - center.z) / ray.z;
             let ankle_z = camera.to_camera(&(center + ray * t)).z;
-            let w = (-above.max(0.0) / STANCE_HEIGHT_M).exp();
+            let w = (-above / STANCE_HEIGHT_M).exp();
             (t > 0.0 && ankle_z > 0.0 && w > 0.0)
                 .then(|| (ankle_z - relative_depth_m[ankle.index()], w))
         })
@@ -682,4 +688,61 @@ pub fn render_exemplar(
         pelvis_ray_in_camera: [ray.x, ray.y, ray.z],
         source,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ecpf_core::Joint;
+
+    /// A camera 6 m from the origin, 1.9 m up, looking at the pelvis height.
+    fn camera() -> Camera {
+        let k = ecpf_core::Intrinsics {
+            fx: 760.0,
+            fy: 760.0,
+            cx: 322.0,
+            cy: 242.0,
+        };
+        Camera::look_at(
+            "cam",
+            644,
+            484,
+            k,
+            Pt3::new(0.5, -6.0, 1.9),
+            Pt3::new(0.0, 0.0, 0.9),
+        )
+        .unwrap()
+    }
+
+    /// The ground scale of exact joints: the pelvis somewhere over the floor, the ankles at
+    /// the standing height plus `raised_m` (left, right), and the depth offsets and the heights
+    /// above the lower ankle that such a pose has.
+    fn exact_ground_scale(raised_m: [Real; 2]) -> (Option<Real>, Real) {
+        let camera = camera();
+        let standing_m = 0.08;
+        let mut joints = [Pt3::new(0.3, 0.4, 0.95); JOINT_COUNT];
+        joints[Joint::LAnkle.index()] = Pt3::new(0.2, 0.7, standing_m + raised_m[0]);
+        joints[Joint::RAnkle.index()] = Pt3::new(0.45, 0.1, standing_m + raised_m[1]);
+        let joints_px = joints.map(|j| camera.project(&j).unwrap());
+        let in_camera = joints.map(|j| camera.to_camera(&j));
+        let relative = in_camera.map(|p| p.z - in_camera[0].z);
+        let lower = raised_m[0].min(raised_m[1]);
+        let above = raised_m.map(|r| r - lower);
+        let scale = ground_scale(&joints_px, &relative, above, &camera, standing_m);
+        (scale, 1.0 / in_camera[0].z)
+    }
+
+    #[test]
+    fn the_floor_gives_the_exact_distance_with_a_foot_raised() {
+        for raised_m in [[0.0, 0.0], [0.0, 0.02], [0.12, 0.0], [0.0, 0.3]] {
+            let (scale, truth) = exact_ground_scale(raised_m);
+            let scale = scale.unwrap();
+            assert!(
+                (scale / truth - 1.0).abs() < 1e-9,
+                "{raised_m:?}: pelvis at {} m, truth {} m",
+                1.0 / scale,
+                1.0 / truth
+            );
+        }
+    }
 }
