@@ -237,8 +237,9 @@ fn the_per_frame_estimate_lands_near_the_truth_on_held_apart_poses() {
         "per-frame estimate: mean {mean:.0} mm over {} held-apart poses",
         errors.len()
     );
-    // Measured: 110 mm (108 before the upright mirror readings), and 78 mm with the truth as the
-    // prior, which keeps every heading within 15°. What remains is mostly the exemplar grid
+    // Measured: 104 mm (110 before the floor cue cut a raised foot's ray at its own height, 108
+    // before the upright mirror readings), and 67 mm (78 before) with the truth as the prior,
+    // which keeps every heading within 15°. What remains is mostly the exemplar grid
     // (30° of heading, 1/12 of a cycle) and, without a prior, a stride read with the legs
     // swapped (pose 1). A wrong exemplar (mirrored heading, swapped legs) or scale costs
     // 200 mm and more, so 150 mm separates working from failing.
@@ -475,7 +476,8 @@ fn a_match_seen_from_higher_up_and_its_mirror_stand_as_upright_as_the_truth() {
             est.mirrored
         );
         assert_eq!(est.mirrored, mirrored);
-        // Measured: posture 25 and 30 mm, ankles 32 and 53 mm off in depth.
+        // Measured: posture 25 and 31 mm, ankles 33 and 54 mm off in depth (25 / 30 and 32 / 53
+        // before the floor cue cut a raised foot's ray at its own height).
         assert!(e < 60.0, "posture error {e:.0} mm");
         assert!(
             depth_error_mm < 70.0,
@@ -561,7 +563,8 @@ fn a_camera_mounted_upside_down_gives_the_upright_camera_s_estimate() {
     let n = HELD_APART_POSES.len() as Real;
     let (upright, flipped) = (upright_sum / n, flipped_sum / n);
     eprintln!("mean: upright {upright:.0} mm, upside down {flipped:.0} mm");
-    // Measured: upright 90 mm, upside down 102 mm (the per-pose errors move by tens of mm
+    // Measured: upright 80 mm (90 before the floor cue cut a raised foot's ray at its own
+    // height), upside down 102 mm (the per-pose errors move by tens of mm
     // with the noise, either way); matched head down as it is, the shape gave 780-1 540 mm.
     // 150 mm separates working from failing, as for the held-apart poses above.
     assert!(
