@@ -514,8 +514,9 @@ impl FrameSink for ExemplarErrors {
 /// the distance alone, the estimate's pelvis distance is the truth's and it keeps its own
 /// posture; choosing the candidate nearest the truth gives a nearer estimate than the
 /// likelihood's. What the filter makes of the true distance alone is not asserted: it is a
-/// measurement, not a property of the oracle (49 mm of pelvis distance against 46 without it
-/// before the floor cue lifted the raised foot, 50 against 49 after).
+/// measurement, not a property of the oracle (here the filter's pelvis distance is 50 mm with
+/// the true distance against 49 without it, since the floor cue cut a raised foot's ray at its
+/// own height).
 #[test]
 fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
     use ecpf_vision::ReferenceParts;
