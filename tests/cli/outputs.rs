@@ -94,6 +94,7 @@ fn run_writes_every_output_and_they_read_back() {
         "fps_excluding_decode",
         "seconds",
         "likelihood_evaluations_per_frame",
+        "mean_effective_sample_size",
     ] {
         assert!(json.get(field).is_some(), "--json lacks `{field}`: {json}");
     }
@@ -125,6 +126,22 @@ fn run_writes_every_output_and_they_read_back() {
     let errors: Vec<f64> = rows.iter().map(|r| r[2].parse().unwrap()).collect();
     let mean_csv = errors.iter().sum::<f64>() / errors.len() as f64;
     assert!((mean_csv - mean).abs() < 1e-6 * mean.max(1.0));
+    // So does the effective sample size: between 1 and the 60 particles on every frame, and
+    // the summary's is their mean.
+    let n_eff: Vec<f64> = rows
+        .iter()
+        .map(|r| r[column(&header, "effective_sample_size")].parse().unwrap())
+        .collect();
+    assert!(
+        n_eff.iter().all(|n| (1.0 - 1e-9..=60.0 + 1e-9).contains(n)),
+        "{n_eff:?}"
+    );
+    let mean_n_eff = n_eff.iter().sum::<f64>() / n_eff.len() as f64;
+    let reported = json["mean_effective_sample_size"].as_f64().unwrap();
+    assert!(
+        (reported - mean_n_eff).abs() < 1e-6 * mean_n_eff,
+        "{reported} vs {mean_n_eff}"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames"], 12);
@@ -609,7 +626,8 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
             "exemplar_error_mm",
             "root_aligned_error_mm",
             "pelvis_depth_error_mm",
-            "exemplar_pelvis_depth_error_mm"
+            "exemplar_pelvis_depth_error_mm",
+            "effective_sample_size"
         ]
     );
     assert_eq!(rows.len(), 8);
@@ -626,7 +644,16 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
         assert!(aligned.is_finite() && depth.is_finite(), "{row:?}");
         assert!(depth.abs() <= 15.0 * error + 1e-6, "{depth} vs {error}");
         assert!(aligned <= 16.0 * error + 1e-6, "{aligned} vs {error}");
+        // The APF picks each layer's β so that the share of the 20 particles that survive
+        // (N_eff / N) is at least its survival rate, 0.5: the last layer's weights give the
+        // column.
+        let n_eff = value("effective_sample_size");
+        assert!((10.0 - 1e-9..=20.0 + 1e-9).contains(&n_eff), "{row:?}");
     }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let mean_n_eff = summary["mean_effective_sample_size"].as_f64().unwrap();
+    assert!((10.0..=20.0).contains(&mean_n_eff), "{summary}");
     // A folder that cannot be created is reported at once, before any frame is tracked.
     let missing = dir.join("no-such-parent").join("results");
     let started = std::time::Instant::now();

@@ -7,7 +7,7 @@
 //! | --- | --- |
 //! | `joints.csv` | `frame,time_s,joint,x_mm,y_mm,z_mm,std_mm`: each estimated joint in the world frame (mm, z up) and its posterior standard deviation over the particles (mm); frames without an estimate have no rows |
 //! | `pose.csv` | `frame,time_s` and the 25 state values named as in [`ecpf_core::DOF_NAMES`] (m and rad) |
-//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the next two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`crate::metrics`]; the last is that signed error of the exemplar estimate's pelvis; empty cells where there is no ground truth or estimate |
+//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm,effective_sample_size`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the next two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`crate::metrics`]; the next is that signed error of the exemplar estimate's pelvis; the last is the particle weights' effective sample size after the frame's update ([`ecpf_vision::FrameResult::effective_sample_size`]); empty cells where there is no ground truth or estimate |
 //! | `summary.json` | the [`RunReport`]: identical for identical inputs, seed and threads |
 //! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
 //! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
@@ -78,6 +78,9 @@ pub struct RunReport {
     pub initialized_frames: Vec<i64>,
     /// Likelihood evaluations per frame.
     pub likelihood_evaluations_per_frame: f64,
+    /// The particle weights' effective sample size after each frame's update, averaged over
+    /// the frames a filter ran on (`null` when none).
+    pub mean_effective_sample_size: Option<f64>,
     /// Whether the run was stopped early (Ctrl-C).
     pub interrupted: bool,
     /// The figures of the offline-smoothed trajectory (`ecpf run --smooth`); absent from the
@@ -142,6 +145,7 @@ impl RunReport {
             unobserved_frames: summary.unobserved.clone(),
             initialized_frames: summary.initialized.clone(),
             likelihood_evaluations_per_frame: summary.evaluations_per_frame,
+            mean_effective_sample_size: summary.mean_effective_sample_size,
             interrupted: summary.interrupted,
             smoothed: summary.smoothed.as_ref().map(|s| SmoothedReport {
                 sigma_s: s.sigma_s,
@@ -317,7 +321,8 @@ impl ResultsWriter {
         errors.write_all(
             format!(
                 "frame,time_s,error_mm,{},confidence,observed,initialized,exemplar_error_mm,\
-                 root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm\n",
+                 root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm,\
+                 effective_sample_size\n",
                 camera_columns.join(",")
             )
             .as_bytes(),
@@ -541,7 +546,7 @@ impl FrameSink for ResultsWriter {
         };
         files.errors.write_all(
             format!(
-                "{n},{t},{},{},{},{},{},{},{},{},{}\n",
+                "{n},{t},{},{},{},{},{},{},{},{},{},{}\n",
                 cell(error.and_then(|e| e.error_mm)),
                 reprojection.join(","),
                 r.confidence,
@@ -551,6 +556,7 @@ impl FrameSink for ResultsWriter {
                 cell(error.and_then(|e| e.root_aligned_error_mm)),
                 cell(error.and_then(|e| e.pelvis_depth_error_mm)),
                 cell(exemplar_depth_error_mm),
+                cell(r.effective_sample_size),
             )
             .as_bytes(),
         )?;

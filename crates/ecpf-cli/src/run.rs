@@ -182,6 +182,10 @@ pub struct RunSummary {
     pub times: StageTimes,
     /// Likelihood evaluations per frame, on average.
     pub evaluations_per_frame: f64,
+    /// The particle weights' effective sample size after each frame's update
+    /// ([`ecpf_vision::FrameResult::effective_sample_size`]), averaged over the frames a filter
+    /// ran on; `None` when it ran on none.
+    pub mean_effective_sample_size: Option<f64>,
     /// Whether the run was stopped early (Ctrl-C); the figures cover the frames done.
     pub interrupted: bool,
     /// The offline-smoothed trajectory and its errors, when [`RunOptions::smoothing_sigma_s`]
@@ -386,6 +390,8 @@ struct RunState {
     initialized: Vec<i64>,
     estimated: usize,
     evaluations: usize,
+    /// The effective sample sizes summed, and the frames they were taken on.
+    effective_sample_size: (f64, usize),
     done: usize,
     interrupted: bool,
     trajectory: Vec<TrajectoryPoint>,
@@ -400,6 +406,7 @@ impl RunState {
             initialized: Vec::new(),
             estimated: 0,
             evaluations: 0,
+            effective_sample_size: (0.0, 0),
             done: 0,
             interrupted: false,
             trajectory: Vec::new(),
@@ -416,6 +423,10 @@ impl RunState {
             per_frame: self.per_frame.clone(),
             times: self.times,
             evaluations_per_frame: self.evaluations as f64 / self.done.max(1) as f64,
+            mean_effective_sample_size: match self.effective_sample_size {
+                (_, 0) => None,
+                (sum, n) => Some(sum / n as f64),
+            },
             interrupted: self.interrupted,
             smoothed: None,
         }
@@ -521,6 +532,10 @@ fn track_frames(
         times.tracker.exemplar_s += result.times.exemplar_s;
         times.tracker.particles_s += result.times.particles_s;
         state.evaluations += result.likelihood_evaluations;
+        if let Some(n_eff) = result.effective_sample_size {
+            state.effective_sample_size.0 += n_eff;
+            state.effective_sample_size.1 += 1;
+        }
         if !result.observed {
             state.unobserved.push(number);
         }

@@ -388,6 +388,12 @@ pub struct FrameResult {
     pub likelihood_evaluations: usize,
     /// Log of the mean likelihood of the predicted particles.
     pub log_mean_likelihood: Real,
+    /// The effective sample size `1 / Σ w²` of the particle weights after this frame's
+    /// update, before any resampling: between 1 (one particle holds all the weight) and the
+    /// particle count (all weigh alike); the APF's is that of its last layer. A small share
+    /// means the likelihood is much narrower than the cloud the proposal spreads, so the
+    /// weighted mean rests on few particles. `None` when no filter ran on the frame.
+    pub effective_sample_size: Option<Real>,
     /// Where the step's time went.
     pub times: StepTimes,
 }
@@ -750,6 +756,7 @@ impl Tracker {
                         initialized: false,
                         likelihood_evaluations: 0,
                         log_mean_likelihood: Real::NEG_INFINITY,
+                        effective_sample_size: None,
                         times,
                     });
                 }
@@ -856,6 +863,7 @@ impl Tracker {
             initialized,
             likelihood_evaluations: report.likelihood_evaluations + judged + lost_test_evaluations,
             log_mean_likelihood: report.log_mean_likelihood,
+            effective_sample_size: Some(report.effective_sample_size),
             times,
         })
     }
