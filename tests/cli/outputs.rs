@@ -219,6 +219,10 @@ fn run_writes_every_output_and_they_read_back() {
             assert_eq!(schema.name, "foxglove.CompressedImage");
             assert_eq!(value["format"], "jpeg");
         }
+        if message.channel.topic == "/ecpf/estimate" {
+            let n_eff = value["effective_sample_size"].as_f64();
+            assert!(n_eff.is_some_and(|n| (1.0..=60.0).contains(&n)), "{value}");
+        }
         if message.channel.topic == "/ecpf/error" {
             for field in ["error_mm", "root_aligned_error_mm", "pelvis_depth_error_mm"] {
                 assert!(value[field].as_f64().is_some(), "{field} missing: {value}");

@@ -5,7 +5,7 @@
 //!
 //! | topic | schema | per frame |
 //! | --- | --- | --- |
-//! | `/ecpf/estimate` | `ecpf.Estimate` | the 15 joints (world, m, z up) with their posterior std (mm), the 25 state values, the exemplar confidence, whether the frame was observed |
+//! | `/ecpf/estimate` | `ecpf.Estimate` | the 15 joints (world, m, z up) with their posterior std (mm), the 25 state values, the exemplar confidence, whether the frame was observed, the particle weights' effective sample size |
 //! | `/ecpf/ground_truth` | `ecpf.Joints` | the 15 true joints, where the take has them |
 //! | `/ecpf/error` | `ecpf.Error` | the mean joint error (mm), its posture part (pelvises aligned, mm) and the pelvis's signed error along camera 0's line of sight (mm), and the reprojection error per camera (px) |
 //! | `/camera/<name>/image` | `foxglove.CompressedImage` | the camera's frame as JPEG, for each tracked camera |
@@ -99,6 +99,10 @@ fn estimate_schema() -> serde_json::Value {
         json!({"type": "number", "description": "exemplar-match confidence in [0, 1]"});
     props["observed"] = json!({"type": "boolean"});
     props["initialized"] = json!({"type": "boolean"});
+    props["effective_sample_size"] = json!({
+        "type": ["number", "null"],
+        "description": "effective sample size 1/sum(w^2) of the particle weights after the frame's update"
+    });
     schema
 }
 
@@ -263,6 +267,7 @@ impl FrameSink for McapWriter {
             msg["confidence"] = json!(r.confidence);
             msg["observed"] = json!(r.observed);
             msg["initialized"] = json!(r.initialized);
+            msg["effective_sample_size"] = json!(r.effective_sample_size);
             self.write(self.estimate, time_ns, msg.to_string().as_bytes())?;
         }
         if let Some(truth) = record.truth {

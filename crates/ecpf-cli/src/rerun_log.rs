@@ -10,6 +10,7 @@
 //! | `world/smoothed`, `world/camera/<name>/smoothed` | with `--smooth`: the offline-smoothed skeleton (class 2), logged on every estimated frame once the run is over |
 //! | `world/particles` | the particle cloud: every particle's 15 joints |
 //! | `error/mean_mm` | the per-frame mean joint error |
+//! | `filter/effective_sample_size` | the particle weights' effective sample size after each update |
 //!
 //! A file recording is written under a temporary name and renamed when the run finishes (also
 //! after Ctrl-C).
@@ -265,6 +266,11 @@ impl FrameSink for RerunLogger {
         if let Some(e) = record.error.and_then(|e| e.error_mm) {
             self.stream()?
                 .log("error/mean_mm", &rerun::Scalars::new([e]))
+                .map_err(err)?;
+        }
+        if let Some(n) = record.result.effective_sample_size {
+            self.stream()?
+                .log("filter/effective_sample_size", &rerun::Scalars::new([n]))
                 .map_err(err)?;
         }
         Ok(())
