@@ -352,16 +352,16 @@ fn info_text_summarises_the_set() {
     assert!(!bare.contains("provenance"), "{bare}");
 }
 
-/// The default set (about 2 minutes in release): 2 400 medoids of every heading, with coverage.
+/// The default set (about 7 minutes in release): 3 600 medoids of every heading, with coverage.
 /// Run with `--ignored`; prints the build time and the provenance.
 #[test]
-#[ignore = "builds the default set (about 2 minutes in release)"]
-fn the_default_set_builds_with_2400_exemplars() {
+#[ignore = "builds the default set (about 7 minutes in release)"]
+fn the_default_set_builds_with_3600_exemplars() {
     let start = std::time::Instant::now();
     let (set, provenance) = build_exemplar_set(&BuildParams::default()).unwrap();
     eprintln!("built in {:.1?}", start.elapsed());
     eprintln!("{}", info_text(&set, Some(&provenance)));
-    assert_eq!(set.len(), 2400);
+    assert_eq!(set.len(), 3600);
     let c = provenance.coverage.as_ref().unwrap();
     assert!(
         c.anchored.mean_to_medoid < 0.75 * c.anchored.typical,

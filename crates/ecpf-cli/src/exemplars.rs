@@ -1,7 +1,7 @@
 //! Building, pruning, saving and caching EC-PF exemplar sets (§4.2 step 1, §5.1: "a set of 400
 //! exemplars was pruned to a shortlist of representative shape contexts").
 //!
-//! The default set keeps 2 400 exemplars, six times the paper's 400, rendered at 36 headings
+//! The default set keeps 3 600 exemplars, nine times the paper's 400, rendered at 36 headings
 //! rather than 24. Monocular depth comes from the matched exemplars' 3D poses, so a denser set
 //! leaves less depth error in the match. On the nine held-apart takes (seed 0), the sum of
 //! EC-PF's mean errors fell from 1 263 mm with 400 exemplars at 24 headings to 1 132 mm with
@@ -9,8 +9,15 @@
 //! then: 1 178 mm for 1 200 exemplars at 24 headings and 1 180 mm for 2 000 from twice the
 //! poses at 24 headings. With a shortlist of 16 and the candidates averaged, 3 200
 //! exemplars at 48 headings gave 1 047 mm against 1 036 mm for 2 400 at 36:
-//! the gain has levelled off. The cost per frame stays small because the shapeme stage ranks
-//! the whole set cheaply before the exact pruning.
+//! the gain had levelled off at that pose density. Denser poses did not level off: with 24
+//! poses a take instead of 12 (34 560 candidates, 3 600 kept, the rest as before), `walk`
+//! (particle seeds 0–4) went from 67 / 68 / 68 / 78 / 65 to 64 / 63 / 65 / 67 / 64 mm, the
+//! drop from 66 / 68 / 66 / 69 / 64 to 63 / 63 / 67 / 65 / 68 mm, 15 Hz from 76 / 77 / 72 / 72
+//! / 76 to 79 / 77 / 80 / 71 / 78 mm, and the nine held-apart takes from 863 to 757 mm (seed
+//! 0), at about a tenth fewer frames a second. More poses at fewer headings did not help: 24
+//! poses at 18 headings (the old 17 280 candidates) gave `walk` 81 mm. The cost per frame
+//! stays small because the shapeme stage ranks the whole set cheaply before the exact
+//! pruning.
 //!
 //! # Training data
 //!
@@ -75,7 +82,7 @@
 //!   identical shapes, exactly symmetric, at most about 1. It costs ≈ 0.5 µs a pair on one
 //!   core (one vectorised pass over 900 bins, bound by the divisions): the full matrix of
 //!   5 760 candidates (`N²/2` pairs, `4 N²` = 133 MB) took 4.4 s on the shared 2-core box, and
-//!   the default's 17 280 (1.2 GB) take about 9 times as long.
+//!   the default's 34 560 (4.8 GB) take about 36 times as long.
 //!
 //! The medoids minimise the sum over candidates of the distance to their nearest medoid:
 //! seeded k-medoids++ initialisation ([`BuildParams::seed`]; D-weighted sampling), then
@@ -136,8 +143,9 @@ pub const CMU_EVALUATION_FILE: &str = "131_03.bvh";
 /// Most FasterPAM passes over the candidates.
 pub const MAX_SWAP_PASSES: usize = 16;
 
-/// Most candidates accepted (the pruning keeps an `N × N` matrix of `f32` distances).
-pub const MAX_CANDIDATES: usize = 18_000;
+/// Most candidates accepted (the pruning keeps an `N × N` matrix of `f32` distances: 6.4 GB
+/// at this cap, 4.8 GB for the default's 34 560).
+pub const MAX_CANDIDATES: usize = 40_000;
 
 /// Margin inside the image that every joint of a candidate must keep, px.
 const JOINT_MARGIN_PX: Real = 4.0;
@@ -151,8 +159,8 @@ pub struct TrainingTake {
     pub seed: u64,
 }
 
-/// Everything that defines a built exemplar set. The default renders 17 280 candidates and
-/// keeps 2 400 (see [`BuildParams::default`]).
+/// Everything that defines a built exemplar set. The default renders 34 560 candidates and
+/// keeps 3 600 (see [`BuildParams::default`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BuildParams {
     /// Number of headings of the subject relative to the camera, evenly spaced over the full
@@ -173,7 +181,7 @@ pub struct BuildParams {
     pub mirror: bool,
     /// The shared data folder; `None` looks for it as [`shared_dir`] does.
     pub shared_dir: Option<PathBuf>,
-    /// Number of exemplars kept (2 400; the paper kept 400, see the module docs); all
+    /// Number of exemplars kept (3 600; the paper kept 400, see the module docs); all
     /// candidates when there are fewer.
     pub target: usize,
     /// Number of held-out candidates rendered to measure coverage (0: no coverage figures).
@@ -184,13 +192,14 @@ pub struct BuildParams {
 
 impl Default for BuildParams {
     /// 36 headings (every 10°) × elevations 5° and 15° (the built-in rig sees the subject
-    /// from 7–11°) × a distance of 5.5 m, 12 poses from each of walk, jog, turn and stop-go
+    /// from 7–11°) × a distance of 5.5 m, 24 poses from each of walk, jog, turn and stop-go
     /// with seeds 101 and 102 and (when the shared folder is there) from each CMU training
-    /// walk, each also mirrored: 72 renders a pose, 17 280 candidates (13 824 without CMU),
-    /// 2 400 kept, 32 held out for coverage. 140 s in release on two cores, with a peak of
-    /// 1.6 GB (the distance matrix); without the mirrored takes 36 s and 0.5 GB. The earlier
-    /// default (24 headings, 400 kept, no mirror) took 33 s: ≈ 20 s rendering, 4.4 s
-    /// distance matrix, 0.3 s k-medoids, 1.3 s coverage.
+    /// walk, each also mirrored: 72 renders a pose, 34 560 candidates (27 648 without CMU),
+    /// 3 600 kept, 32 held out for coverage. 440 s in release on two cores, with a peak of
+    /// 5.3 GB (the distance matrix is 4.8 GB). The previous default (12 poses a take, 17 280
+    /// candidates, 2 400 kept) took 140 s with a peak of 1.6 GB; without the mirrored takes
+    /// 36 s and 0.5 GB. The one before (24 headings, 400 kept, no mirror) took 33 s: ≈ 20 s
+    /// rendering, 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
     fn default() -> Self {
         let mut motions = Vec::new();
         for motion in [Motion::Walk, Motion::Jog, Motion::Turn, Motion::StopGo] {
@@ -202,12 +211,12 @@ impl Default for BuildParams {
             headings: 36,
             elevations_deg: vec![5.0, 15.0],
             distances_m: vec![5.5],
-            frames_per_motion: 12,
+            frames_per_motion: 24,
             motions,
             include_cmu: true,
             mirror: true,
             shared_dir: None,
-            target: 2400,
+            target: 3600,
             holdout: 32,
             seed: 0x00ec_0f5e,
         }

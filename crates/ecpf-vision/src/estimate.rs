@@ -263,14 +263,15 @@ pub struct MatchParams {
     /// takes kept apart from the built-in evaluation (walk seeds 2 and 3, jog, turn, stop-go;
     /// the earlier built-in set of 400 exemplars) the best match was the exhaustive one's in
     /// 171 (32 kept; 172 with 64, 164 with 16) and always within 15 % of its cost. The
-    /// default, 96, is for the built-in 2 400: keeping 32 of them instead put the nine
-    /// held-apart takes' summed mean error at 1 102 mm against 1 062 mm (shortlist 8).
+    /// default, 96, was chosen for the earlier built-in set of 2 400: keeping 32 of them
+    /// instead put the nine held-apart takes' summed mean error at 1 102 mm against 1 062 mm
+    /// (shortlist 8). The built-in set of 3 600 was measured with 96 too.
     pub prefilter: usize,
     /// Number of shapemes in the codebook learned from the exemplar set.
     pub shapemes: usize,
     /// Number of exemplars kept by the representative-shape-context pruning for full matching;
     /// the matches within the estimator's cost tolerance become the tracker's candidates. The
-    /// default, 8, keeps EC-PF near 100 frames/s on two cores. With the built-in 2 400
+    /// default, 8, keeps EC-PF near 100 frames/s on two cores. With the earlier built-in 2 400
     /// exemplars, 16 took the nine held-apart takes' summed mean error from 1 071 to 1 031 mm
     /// and walk under the drop from 138 to 130 mm, at about 70 instead of 93 frames/s (frame
     /// decoding excluded): each full match is an eq. (11) cost matrix, a Kuhn–Munkres
