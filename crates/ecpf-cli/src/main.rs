@@ -5,8 +5,8 @@
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
@@ -518,11 +518,11 @@ impl Setup {
         &self,
         tracker_config: &TrackerConfig,
         cameras: &[usize],
-        exemplars: Option<&ExemplarSet>,
+        exemplars: Option<&Arc<ExemplarSet>>,
     ) -> anyhow::Result<Tracker> {
         tracker_config.validate().map_err(bad)?;
         let matcher = exemplars
-            .map(|set| ExemplarMatcher::new(set.clone(), self.config.matching))
+            .map(|set| ExemplarMatcher::new(Arc::clone(set), self.config.matching))
             .transpose()
             .map_err(bad)?;
         let model = BodyModel::new(self.info.body).map_err(bad)?;
@@ -534,10 +534,12 @@ impl Setup {
     }
 }
 
-fn load_exemplars(path: Option<&Path>) -> anyhow::Result<ExemplarSet> {
+fn load_exemplars(path: Option<&Path>) -> anyhow::Result<Arc<ExemplarSet>> {
     match path {
-        Some(path) => Ok(ecpf_cli::exemplars::load_exemplar_set(path).map_err(bad)?),
-        None => Ok(ecpf_cli::exemplars::default_exemplar_set()?),
+        Some(path) => Ok(Arc::new(
+            ecpf_cli::exemplars::load_exemplar_set(path).map_err(bad)?,
+        )),
+        None => Ok(Arc::new(ecpf_cli::exemplars::default_exemplar_set()?)),
     }
 }
 

@@ -5,6 +5,8 @@
 //! Lifting the transferred joints to 3D and solving IK (the rest of §4.2.2) needs the camera
 //! and the body; [`crate::PoseEstimator`] does it.
 
+use std::sync::Arc;
+
 use ecpf_core::lift::{BONE_COUNT, DepthOrder};
 use ecpf_core::{JOINT_COUNT, Pt2, Real};
 use image::GrayImage;
@@ -320,7 +322,9 @@ pub struct ExemplarMatch {
 /// Matches frames against an exemplar set. Keeps its buffers between frames.
 #[derive(Debug, Clone)]
 pub struct ExemplarMatcher {
-    set: ExemplarSet,
+    /// Shared, not copied: a set of thousands of exemplars holds hundreds of MB of shape
+    /// contexts, and several matchers (one per run of `ecpf compare`) may use one set.
+    set: Arc<ExemplarSet>,
     params: MatchParams,
     /// Buffers of the full matches, one per shortlisted exemplar (they run in parallel).
     scratches: Vec<MatchScratch>,
@@ -344,8 +348,10 @@ struct ShapemeIndex {
 const SHAPEME_SEED: u64 = 0x0053_4841_5045_4d45; // "SHAPEME"
 
 impl ExemplarMatcher {
-    /// A matcher over `set`.
-    pub fn new(set: ExemplarSet, params: MatchParams) -> Result<Self> {
+    /// A matcher over `set`: an [`ExemplarSet`], or an `Arc` of one to share it between
+    /// matchers without copying its shape contexts.
+    pub fn new(set: impl Into<Arc<ExemplarSet>>, params: MatchParams) -> Result<Self> {
+        let set: Arc<ExemplarSet> = set.into();
         if set.is_empty() {
             return Err(VisionError::Empty {
                 what: "exemplar set",
