@@ -752,3 +752,23 @@ fn interrupted_run_leaves_complete_outputs(signal: &str) {
     assert_eq!(estimates, frames);
     assert!(std::fs::metadata(&rrd).unwrap().len() > 0);
 }
+
+#[test]
+fn the_text_report_states_the_particles_and_their_effective_sample_size() {
+    let json: serde_json::Value = {
+        let mut args: Vec<&str> = SHORT_RUN.to_vec();
+        args.push("--json");
+        serde_json::from_slice(&run_ok(&args).stdout).unwrap()
+    };
+    let text = String::from_utf8(run_ok(&SHORT_RUN).stdout).unwrap();
+    let ess = json["mean_effective_sample_size"].as_f64().unwrap();
+    assert!(ess > 0.0 && ess <= 60.0, "ESS {ess} of 60 particles");
+    let evaluations = json["likelihood_evaluations_per_frame"].as_f64().unwrap();
+    let line = format!(
+        "particles: 60, {evaluations:.0} likelihood evaluations a frame, effective sample size {ess:.1} on average"
+    );
+    assert!(
+        text.lines().any(|l| l == line),
+        "no line `{line}` in:\n{text}"
+    );
+}

@@ -889,6 +889,19 @@ fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
             ""
         }
     );
+    let ess = report
+        .mean_effective_sample_size
+        .map_or_else(|| "n/a".to_string(), |v| format!("{v:.1}"));
+    println!(
+        "particles: {}{}, {:.0} likelihood evaluations a frame, effective sample size {ess} on average",
+        report.run.particles,
+        if report.run.layers > 1 {
+            format!(" × {} layers", report.run.layers)
+        } else {
+            String::new()
+        },
+        report.likelihood_evaluations_per_frame,
+    );
     if let Some(oracle) = &report.run.oracle {
         println!(
             "oracle: the exemplar estimate's {oracle} from the ground truth (a diagnosis: these figures are ceilings, not results)"
