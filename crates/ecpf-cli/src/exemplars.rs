@@ -80,9 +80,10 @@
 //!   pose, divided by the number of points;
 //! * the distance is eq. (11) summed over the 900 bins and averaged over the anchors: 0 for
 //!   identical shapes, exactly symmetric, at most about 1. It costs ≈ 0.5 µs a pair on one
-//!   core (one vectorised pass over 900 bins, bound by the divisions): the full matrix of
-//!   5 760 candidates (`N²/2` pairs, `4 N²` = 133 MB) took 4.4 s on the shared 2-core box, and
-//!   the default's 34 560 (4.8 GB) take about 36 times as long.
+//!   core (one vectorised pass over 900 bins, bound by the divisions): the matrix of 5 760
+//!   candidates (`N²/2` pairs, each kept once, in the upper triangle: `2 N²` bytes, 66 MB)
+//!   took 4.4 s on the shared 2-core box, and the default's 34 560 (2.4 GB) take about 36
+//!   times as long.
 //!
 //! The medoids minimise the sum over candidates of the distance to their nearest medoid:
 //! seeded k-medoids++ initialisation ([`BuildParams::seed`]; D-weighted sampling), then
@@ -143,8 +144,8 @@ pub const CMU_EVALUATION_FILE: &str = "131_03.bvh";
 /// Most FasterPAM passes over the candidates.
 pub const MAX_SWAP_PASSES: usize = 16;
 
-/// Most candidates accepted (the pruning keeps an `N × N` matrix of `f32` distances: 6.4 GB
-/// at this cap, 4.8 GB for the default's 34 560).
+/// Most candidates accepted (the pruning keeps the upper triangle of an `N × N` matrix of
+/// `f32` distances: 3.2 GB at this cap, 2.4 GB for the default's 34 560).
 pub const MAX_CANDIDATES: usize = 40_000;
 
 /// Margin inside the image that every joint of a candidate must keep, px.
@@ -195,8 +196,9 @@ impl Default for BuildParams {
     /// from 7–11°) × a distance of 5.5 m, 24 poses from each of walk, jog, turn and stop-go
     /// with seeds 101 and 102 and (when the shared folder is there) from each CMU training
     /// walk, each also mirrored: 72 renders a pose, 34 560 candidates (27 648 without CMU),
-    /// 3 600 kept, 32 held out for coverage. 440 s in release on two cores, with a peak of
-    /// 5.3 GB (the distance matrix is 4.8 GB). The previous default (12 poses a take, 17 280
+    /// 3 600 kept, 32 held out for coverage. 583 s in release on two cores, with a peak of
+    /// 3.0 GB (the distance matrix's upper triangle is 2.4 GB); with the full matrix, read
+    /// by rows without gathering its columns, it was 440 s and 5.3 GB. The previous default (12 poses a take, 17 280
     /// candidates, 2 400 kept) took 140 s with a peak of 1.6 GB; without the mirrored takes
     /// 36 s and 0.5 GB. The one before (24 headings, 400 kept, no mirror) took 33 s: ≈ 20 s
     /// rendering, 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
@@ -868,23 +870,60 @@ fn descriptors_of(exemplars: &[Exemplar]) -> Vec<f32> {
     d
 }
 
-/// The full symmetric `n × n` matrix of anchored distances, row-major (parallel over rows,
-/// each entry computed once).
-fn distance_matrix(desc: &[f32]) -> Vec<f32> {
-    let n = desc.len() / DESCRIPTOR_LEN;
-    let mut m = vec![0.0f32; n * n];
-    m.par_chunks_mut(n).enumerate().for_each(|(i, row)| {
-        let a = &desc[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN];
-        for (j, o) in row.iter_mut().enumerate().skip(i + 1) {
-            *o = anchored_distance(a, &desc[j * DESCRIPTOR_LEN..(j + 1) * DESCRIPTOR_LEN]);
+/// The symmetric `n × n` matrix of anchored distances between candidates, zero on the
+/// diagonal, stored as its strict upper triangle: `2 n (n − 1)` bytes, half the full matrix's
+/// (2.4 GB for the default set's 34 560 candidates).
+struct DistanceMatrix {
+    n: usize,
+    /// Row `i`'s entries `j > i`, row after row.
+    upper: Vec<f32>,
+}
+
+impl DistanceMatrix {
+    /// Computes every entry once (parallel over rows).
+    fn of(desc: &[f32]) -> Self {
+        let n = desc.len() / DESCRIPTOR_LEN;
+        let mut upper = vec![0.0f32; n * n.saturating_sub(1) / 2];
+        let mut rows = Vec::with_capacity(n);
+        let mut rest = upper.as_mut_slice();
+        for i in 0..n {
+            let (row, tail) = rest.split_at_mut(n - i - 1);
+            rows.push((i, row));
+            rest = tail;
         }
-    });
-    for i in 0..n {
-        for j in 0..i {
-            m[i * n + j] = m[j * n + i];
-        }
+        rows.into_par_iter().for_each(|(i, row)| {
+            let a = &desc[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN];
+            for (k, o) in row.iter_mut().enumerate() {
+                let j = i + 1 + k;
+                *o = anchored_distance(a, &desc[j * DESCRIPTOR_LEN..(j + 1) * DESCRIPTOR_LEN]);
+            }
+        });
+        Self { n, upper }
     }
-    m
+
+    /// Where row `i`'s entries `j > i` start in `upper`.
+    fn offset(&self, i: usize) -> usize {
+        i * (2 * self.n - i - 1) / 2
+    }
+
+    /// The distance between candidates `i` and `j`.
+    fn get(&self, i: usize, j: usize) -> f32 {
+        let (a, b) = match i.cmp(&j) {
+            std::cmp::Ordering::Equal => return 0.0,
+            std::cmp::Ordering::Less => (i, j),
+            std::cmp::Ordering::Greater => (j, i),
+        };
+        self.upper[self.offset(a) + b - a - 1]
+    }
+
+    /// Row `i` of the full matrix into `out`.
+    fn row_into(&self, i: usize, out: &mut Vec<f32>) {
+        out.clear();
+        out.extend((0..i).map(|j| self.upper[self.offset(j) + i - j - 1]));
+        out.push(0.0);
+        let start = self.offset(i);
+        out.extend_from_slice(&self.upper[start..start + self.n - i - 1]);
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -921,10 +960,10 @@ impl Assignment {
     }
 
     /// Recomputes point `o` over all medoids.
-    fn refresh(&mut self, o: usize, medoids: &[usize], d: &[f32], n: usize) {
+    fn refresh(&mut self, o: usize, medoids: &[usize], d: &DistanceMatrix) {
         let (mut b1, mut d1, mut b2, mut d2) = (0, f32::INFINITY, 0, f32::INFINITY);
         for (slot, &m) in medoids.iter().enumerate() {
-            let v = d[m * n + o];
+            let v = d.get(m, o);
             if v < d1 {
                 (b2, d2) = (b1, d1);
                 (b1, d1) = (slot, v);
@@ -945,14 +984,17 @@ impl Assignment {
 
 /// k-medoids of `n` points with distance matrix `d`: seeded k-medoids++ initialisation, then
 /// FasterPAM swaps (see the [module docs](self)). Requires `1 ≤ k < n`.
-fn k_medoids(d: &[f32], n: usize, k: usize, seed: u64) -> Medoids {
+fn k_medoids(d: &DistanceMatrix, k: usize, seed: u64) -> Medoids {
+    let n = d.n;
+    let mut row = Vec::with_capacity(n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut is_medoid = vec![false; n];
     let mut medoids = Vec::with_capacity(k);
     let first = rng.random_range(0..n);
     medoids.push(first);
     is_medoid[first] = true;
-    let mut nearest: Vec<f32> = d[first * n..(first + 1) * n].to_vec();
+    d.row_into(first, &mut row);
+    let mut nearest: Vec<f32> = row.clone();
     while medoids.len() < k {
         let total: f64 = nearest.iter().map(|&v| f64::from(v)).sum();
         let pick = if total > 0.0 {
@@ -978,7 +1020,8 @@ fn k_medoids(d: &[f32], n: usize, k: usize, seed: u64) -> Medoids {
         };
         medoids.push(pick);
         is_medoid[pick] = true;
-        for (v, &e) in nearest.iter_mut().zip(&d[pick * n..(pick + 1) * n]) {
+        d.row_into(pick, &mut row);
+        for (v, &e) in nearest.iter_mut().zip(&row) {
             if e < *v {
                 *v = e;
             }
@@ -987,16 +1030,18 @@ fn k_medoids(d: &[f32], n: usize, k: usize, seed: u64) -> Medoids {
 
     let mut a = Assignment::new(n);
     for o in 0..n {
-        a.refresh(o, &medoids, d, n);
+        a.refresh(o, &medoids, d);
     }
     let initial_mean = a.total() / n as f64;
     let kk = medoids.len();
     if kk == 1 {
         // One medoid (no second-nearest distances): the exact 1-medoid, the point with the
         // smallest distance sum (ties: lowest index).
-        let sums: Vec<f64> = d
-            .chunks_exact(n)
-            .map(|row| row.iter().map(|&v| f64::from(v)).sum())
+        let sums: Vec<f64> = (0..n)
+            .map(|i| {
+                d.row_into(i, &mut row);
+                row.iter().map(|&v| f64::from(v)).sum()
+            })
             .collect();
         let mut best = 0;
         for (i, &v) in sums.iter().enumerate() {
@@ -1037,7 +1082,7 @@ fn k_medoids(d: &[f32], n: usize, k: usize, seed: u64) -> Medoids {
             }
             delta.copy_from_slice(&removal);
             let mut gain = 0.0f64;
-            let row = &d[c * n..(c + 1) * n];
+            d.row_into(c, &mut row);
             for (o, &v) in row.iter().enumerate() {
                 let (dn, ds) = (a.d_nearest[o], a.d_second[o]);
                 if v < dn {
@@ -1061,7 +1106,7 @@ fn k_medoids(d: &[f32], n: usize, k: usize, seed: u64) -> Medoids {
                 medoids[best] = c;
                 for (o, &v) in row.iter().enumerate() {
                     if a.nearest[o] == best || a.second[o] == best {
-                        a.refresh(o, &medoids, d, n);
+                        a.refresh(o, &medoids, d);
                     } else if v < a.d_nearest[o] {
                         a.second[o] = a.nearest[o];
                         a.d_second[o] = a.d_nearest[o];
@@ -1317,8 +1362,7 @@ pub fn build_exemplar_set(params: &BuildParams) -> Result<(ExemplarSet, Provenan
             mean: 0.0,
         }
     } else {
-        let d = distance_matrix(&desc);
-        k_medoids(&d, n, params.target, params.seed)
+        k_medoids(&DistanceMatrix::of(&desc), params.target, params.seed)
     };
     let coverage = if held.is_empty() {
         None
@@ -1707,4 +1751,34 @@ pub fn info_text(set: &ExemplarSet, provenance: Option<&Provenance>) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_triangular_distance_matrix_reads_as_the_full_one() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for n in [0usize, 1, 2, 5, 9] {
+            let desc: Vec<f32> = (0..n * DESCRIPTOR_LEN).map(|_| rng.random()).collect();
+            let at = |i: usize| &desc[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN];
+            let d = DistanceMatrix::of(&desc);
+            assert_eq!(d.upper.len(), n * n.saturating_sub(1) / 2);
+            let mut row = Vec::new();
+            for i in 0..n {
+                d.row_into(i, &mut row);
+                assert_eq!(row.len(), n);
+                for (j, &read) in row.iter().enumerate() {
+                    let full = match i.cmp(&j) {
+                        std::cmp::Ordering::Equal => 0.0,
+                        std::cmp::Ordering::Less => anchored_distance(at(i), at(j)),
+                        std::cmp::Ordering::Greater => anchored_distance(at(j), at(i)),
+                    };
+                    assert_eq!(d.get(i, j).to_bits(), full.to_bits(), "({i}, {j}) of {n}");
+                    assert_eq!(read.to_bits(), full.to_bits(), "row {i}, {j} of {n}");
+                }
+            }
+        }
+    }
 }
