@@ -197,8 +197,9 @@ impl Default for BuildParams {
     /// with seeds 101 and 102 and (when the shared folder is there) from each CMU training
     /// walk, each also mirrored: 72 renders a pose, 34 560 candidates (27 648 without CMU),
     /// 3 600 kept, 32 held out for coverage. 583 s in release on two cores, with a peak of
-    /// 3.0 GB (the distance matrix's upper triangle is 2.4 GB); with the full matrix, read
-    /// by rows without gathering its columns, it was 440 s and 5.3 GB. The previous default (12 poses a take, 17 280
+    /// 3.0 GB (the distance matrix's upper triangle is 2.4 GB); the full matrix, read by rows
+    /// without gathering, took 503 s and 5.3 GB on the same day (gathering 16 rows at a time,
+    /// to read the column half in runs, gained nothing: 576 s). The previous default (12 poses a take, 17 280
     /// candidates, 2 400 kept) took 140 s with a peak of 1.6 GB; without the mirrored takes
     /// 36 s and 0.5 GB. The one before (24 headings, 400 kept, no mirror) took 33 s: ≈ 20 s
     /// rendering, 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
