@@ -199,10 +199,11 @@ impl Default for BuildParams {
     /// 3 600 kept, 32 held out for coverage. 583 s in release on two cores, with a peak of
     /// 3.0 GB (the distance matrix's upper triangle is 2.4 GB); the full matrix, read by rows
     /// without gathering, took 503 s and 5.3 GB on the same day (gathering 16 rows at a time,
-    /// to read the column half in runs, gained nothing: 576 s). The previous default (12 poses a take, 17 280
-    /// candidates, 2 400 kept) took 140 s with a peak of 1.6 GB; without the mirrored takes
-    /// 36 s and 0.5 GB. The one before (24 headings, 400 kept, no mirror) took 33 s: ≈ 20 s
-    /// rendering, 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s coverage.
+    /// to read the column half in runs, gained nothing: 576 s). The previous default (12
+    /// poses a take, 17 280 candidates, 2 400 kept) took 140 s with a peak of 1.6 GB;
+    /// without the mirrored takes 36 s and 0.5 GB. The one before (24 headings, 400 kept, no
+    /// mirror) took 33 s: ≈ 20 s rendering, 4.4 s distance matrix, 0.3 s k-medoids, 1.3 s
+    /// coverage.
     fn default() -> Self {
         let mut motions = Vec::new();
         for motion in [Motion::Walk, Motion::Jog, Motion::Turn, Motion::StopGo] {
@@ -920,7 +921,7 @@ impl DistanceMatrix {
     /// Row `i` of the full matrix into `out`.
     fn row_into(&self, i: usize, out: &mut Vec<f32>) {
         out.clear();
-        out.extend((0..i).map(|j| self.upper[self.offset(j) + i - j - 1]));
+        out.extend((0..i).map(|j| self.get(j, i)));
         out.push(0.0);
         let start = self.offset(i);
         out.extend_from_slice(&self.upper[start..start + self.n - i - 1]);
