@@ -197,19 +197,28 @@ fn default_sigma_smooth() -> StateVector<STATE_DIM> {
     })
 }
 
-/// The default noise of EC-PF around a trusted exemplar move: half the smooth model's for the
-/// root rotation and the joints (0.015 rad, 0.05 rad per frame), and the smooth model's 3 cm per
-/// frame for the root translation. The exemplar's root move is trusted only in part along the
-/// line of sight ([`TrackerConfig::translation_trust`]), where one view measures least, so the
-/// cloud needs the spread for the likelihood (the floor and the silhouette's extent) to pull it
-/// to the right distance: with half of it (1.5 cm) the nine held-apart takes summed 980 / 1 017 /
-/// 1 009 mm (particle seeds 0 / 1 / 2), with 3 cm 965 / 948 / 907, with 5 cm 953 / 971 (seeds
-/// 0 / 1); 3 cm for the root rotation too gave 953, 8 cm for the joints 973 (seed 0).
+/// The default noise of EC-PF around a trusted exemplar move: 0.015 rad per frame for the root
+/// rotation, 0.02 rad for the joints, and the smooth model's 3 cm per frame for the root
+/// translation. The exemplar's root move is trusted only in part along the line of sight
+/// ([`TrackerConfig::translation_trust`]), where one view measures least, so the cloud needs the
+/// spread for the likelihood (the floor and the silhouette's extent) to pull it to the right
+/// distance: with half of it (1.5 cm) the nine held-apart takes summed 980 / 1 017 / 1 009 mm
+/// (particle seeds 0 / 1 / 2), with 3 cm 965 / 948 / 907, with 5 cm 953 / 971 (seeds 0 / 1); 3
+/// cm for the root rotation too gave 953 (seed 0).
+///
+/// The joints need far less: most of their moves come with the exemplar's drift, and what the
+/// noise adds on top is spread in the directions one view cannot judge (a limb's depth), where
+/// the likelihood's selection of a handful of particles (an effective sample size of 7 of 500)
+/// passes it to the estimate. On `walk` (five-seed means, normal / `--every 4` / `--drop
+/// 154..178`) 0.05 rad gave 64.5 / 77.2 / 65.1 mm and 0.02 rad 61.4 / 76.3 / 61.4 (normal:
+/// 0.01 64.1, 0.015 62.1, 0.025 62.7, 0.035 63.7, 0.07 70.0), and the effective sample size
+/// doubled (7.0 to 14.1, seed 0). The nine held-apart takes did not move beyond their seed
+/// noise (see the README's status).
 fn default_sigma_exemplar() -> StateVector<STATE_DIM> {
     StateVector::from_fn(|i, _| match i {
         0..=2 => 0.03,
         3..=5 => 0.015,
-        _ => 0.05,
+        _ => 0.02,
     })
 }
 
