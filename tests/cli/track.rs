@@ -399,8 +399,8 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// training exemplar set above (seed 101, never an evaluation seed).
 ///
 /// Measured here (walk seed 1, 500 particles): EC-PF 128 mm mean and PF 858 mm over frames
-/// 1..200 with the drop (EC-PF 126 mm with the joints' noise at 0.05 rad instead of 0.02; 127 mm and PF 927 mm before the floor cue cut a raised foot's
-/// ray at its own height; EC-PF 131 mm before the trust followed the time between frames;
+/// 1..200 with the drop (EC-PF 126 mm with the joints' noise at 0.05 rad instead of 0.02;
+/// 127 mm and PF 927 mm before the floor cue cut a raised foot's ray at its own height; EC-PF 131 mm before the trust followed the time between frames;
 /// 185 mm before the mirror readings and the exemplar's depths
 /// were carried into the frame upright and the floor cue took the exemplar's stance foot;
 /// 187 mm before the joint-angle prior, learned here from the
