@@ -398,8 +398,9 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// the classic PF under the same drop, both from the take's initial pose, with the small
 /// training exemplar set above (seed 101, never an evaluation seed).
 ///
-/// Measured here (walk seed 1, 500 particles): EC-PF 128 mm mean and PF 858 mm over frames
-/// 1..200 with the drop (EC-PF 126 mm with the joints' noise at 0.05 rad instead of 0.02;
+/// Measured here (walk seed 1, 500 particles): EC-PF 107 mm mean and PF 858 mm over frames
+/// 1..200 with the drop (EC-PF 128 mm with the matching's outlier cost at 0.25 instead of
+/// 0.15; 126 mm with the joints' noise at 0.05 rad instead of 0.02;
 /// 127 mm and PF 927 mm before the floor cue cut a raised foot's ray at its own height; EC-PF 131 mm before the trust followed the time between frames;
 /// 185 mm before the mirror readings and the exemplar's depths
 /// were carried into the frame upright and the floor cue took the exemplar's stance foot;
@@ -411,11 +412,11 @@ fn a_training_style_exemplar_of_the_true_pose_gives_the_true_heading() {
 /// PF's figure moves with every change to the shared likelihood: 663 mm before the stance and
 /// arm priors, 844 mm before the floor-contact prior). The bound on EC-PF, 160 mm, the
 /// measured figure plus about 20 %, is a guard against regressions, far above issue 5's
-/// 80 mm, which EC-PF with the default exemplar set meets on the whole take (62 mm, README,
+/// 80 mm, which EC-PF with the default exemplar set meets on the whole take (57 mm, README,
 /// Status) but not with this test's small set of one walk. The PF must stay at least 2× worse,
-/// the issue's target ratio (measured 6.7×). Smoothed offline (σ 0.1 s, across the gap by
+/// the issue's target ratio (measured 8.0×). Smoothed offline (σ 0.1 s, across the gap by
 /// time), EC-PF's trajectory must be at least 5 % better than the filter's own (measured
-/// 110 mm, 14 % better; the PF's 857 mm).
+/// 91 mm, 15 % better; the PF's 857 mm).
 #[test]
 fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
     let set = small_exemplars();

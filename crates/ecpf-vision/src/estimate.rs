@@ -281,7 +281,15 @@ pub struct MatchParams {
     pub shortlist: usize,
     /// Number of representative points of the frame used for pruning.
     pub representatives: usize,
-    /// Cost of leaving a point unmatched, in units of the normalised eq. (11) distance.
+    /// Cost of leaving a point unmatched, in units of the normalised eq. (11) distance: a
+    /// pair further apart than twice this is left unmatched, so the spline that transfers
+    /// the joints fits only the close correspondences. The default, 0.15, was 0.25 until
+    /// measured: on walk (particle seeds 0–4) EC-PF's mean error went from 61.4 to 55.3 mm, at
+    /// 15 Hz from 76.3 to 58.8 mm, and the nine held-apart takes from 782 to 669 mm (summed,
+    /// mean over the same seeds); 0.2 gave walk 58.9 and 0.1 57.1 mm (two seeds of five at
+    /// 63–64). The matching cost
+    /// ([`ExemplarMatch::cost`]) is at most `2 · outlier_cost`, so the tracker's blend
+    /// thresholds ([`crate::TrackerConfig::blend`]) scale with it.
     pub outlier_cost: Real,
     /// Regulariser of the thin-plate spline that transfers the joints.
     pub tps_lambda: Real,
@@ -294,7 +302,7 @@ impl Default for MatchParams {
             shapemes: 64,
             shortlist: 8,
             representatives: 16,
-            outlier_cost: 0.25,
+            outlier_cost: 0.15,
             tps_lambda: 1.0,
         }
     }

@@ -229,7 +229,14 @@ impl Default for TrackerConfig {
             sigma_smooth: default_sigma_smooth(),
             sigma_exemplar: default_sigma_exemplar(),
             sigma_init: default_sigma_smooth(),
-            blend: BlendConfig::default(),
+            // The matching cost is at most twice the default outlier cost (0.3, no point
+            // matched): a match is trusted fully up to half of that and not at all from 0.9 of
+            // it (0.25 and 0.45 with the earlier outlier cost of 0.25).
+            blend: BlendConfig {
+                cost_reliable: 0.15,
+                cost_unreliable: 0.27,
+                ..BlendConfig::default()
+            },
             likelihood: LikelihoodParams {
                 uncovered_weight: 1.0,
                 scale: 40.0,
