@@ -303,9 +303,9 @@ fn on_real_footage_the_track_is_kept_through_poor_silhouettes() {
     );
     assert_eq!(summary.frames, 117);
     // Measured with this small exemplar set: 13 (re-)initialisations, 34 frames lost (14 and 40
-    // with the matching's outlier cost at 0.25 instead of 0.15; 14 and 46 with the joints' noise at 0.05 rad instead of 0.02; 16 and 44 before the floor cue cut a
-    // raised foot's ray at its own height); re-initialising on every lost frame (the rule
-    // before) gave 44.
+    // with the matching's outlier cost at 0.25 instead of 0.15; 14 and 46 with the joints'
+    // noise at 0.05 rad instead of 0.02; 16 and 44 before the floor cue cut a raised foot's
+    // ray at its own height); re-initialising on every lost frame (the rule before) gave 44.
     assert!(
         summary.initialized.len() <= summary.unobserved.len() / 2 + 1,
         "(re-)initialised on {} frames, {} lost",

@@ -287,9 +287,8 @@ pub struct MatchParams {
     /// measured: on walk (particle seeds 0–4) EC-PF's mean error went from 61.4 to 55.3 mm, at
     /// 15 Hz from 76.3 to 58.8 mm, and the nine held-apart takes from 782 to 669 mm (summed,
     /// mean over the same seeds); 0.2 gave walk 58.9 and 0.1 57.1 mm (two seeds of five at
-    /// 63–64). The matching cost
-    /// ([`ExemplarMatch::cost`]) is at most `2 · outlier_cost`, so the tracker's blend
-    /// thresholds ([`crate::TrackerConfig::blend`]) scale with it.
+    /// 63–64). The matching cost ([`ExemplarMatch::cost`]) is at most `2 · outlier_cost`, so
+    /// the tracker's blend thresholds ([`crate::TrackerConfig::blend`]) scale with it.
     pub outlier_cost: Real,
     /// Regulariser of the thin-plate spline that transfers the joints.
     pub tps_lambda: Real,

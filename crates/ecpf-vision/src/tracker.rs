@@ -1045,6 +1045,20 @@ mod tests {
     }
 
     #[test]
+    fn the_default_blend_spans_the_default_matching_costs() {
+        // A match is at most `2 · outlier_cost` per point (no point matched): the default
+        // thresholds must let a poor match reach the smooth model, and a good one be trusted.
+        let no_match = 2.0 * crate::MatchParams::default().outlier_cost;
+        let blend = TrackerConfig::default().blend;
+        assert!(
+            blend.cost_unreliable < no_match,
+            "{blend:?} against {no_match}"
+        );
+        assert!(blend.cost_reliable > 0.0 && blend.cost_reliable < blend.cost_unreliable);
+        assert_eq!(match_confidence(Some(no_match), &blend), 0.0);
+    }
+
+    #[test]
     fn a_reference_replaces_only_the_parts_named() {
         let estimate = BodyState::from_fn(|i, _| 0.01 * i as Real + 0.5);
         let reference = BodyState::from_fn(|i, _| -0.02 * i as Real - 0.3);
