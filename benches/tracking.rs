@@ -96,7 +96,9 @@ fn exemplar_set(base: &ExemplarSet, count: usize) -> ExemplarSet {
 }
 
 fn bench_exemplar_estimate(c: &mut Criterion) {
-    let base = ecpf_cli::exemplars::default_exemplar_set().unwrap();
+    let base = ecpf_cli::exemplars::default_exemplar_set(&ecpf_cli::progress::Silent)
+        .unwrap()
+        .0;
     let model = BodyModel::default();
     let (camera, frames) = frames(&model, (644, 484), 16);
     let mut g = c.benchmark_group("exemplar_estimate");
@@ -151,7 +153,9 @@ fn bench_exemplar_estimate(c: &mut Criterion) {
 }
 
 fn bench_ecpf_step(c: &mut Criterion) {
-    let base = ecpf_cli::exemplars::default_exemplar_set().unwrap();
+    let base = ecpf_cli::exemplars::default_exemplar_set(&ecpf_cli::progress::Silent)
+        .unwrap()
+        .0;
     let model = BodyModel::default();
     let mut g = c.benchmark_group("ecpf_step");
     g.sample_size(10);

@@ -16,6 +16,7 @@ use std::path::Path;
 use ecpf_cli::bvh::{
     Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_import, bvh_states, frame_step_for,
 };
+use ecpf_cli::config::ConfigFile;
 use ecpf_cli::sequence::{
     Manifest, decode_frame, decode_mask, parse_ground_truth_csv, probe_image,
 };
@@ -25,12 +26,13 @@ use image::DynamicImage;
 
 /// The fuzz targets, as named under `fuzz/fuzz_targets/`, `fuzz/corpus/` and
 /// `fuzz/regressions/`.
-pub const TARGETS: [&str; 5] = [
+pub const TARGETS: [&str; 6] = [
     "manifest",
     "ground_truth",
     "bvh",
     "exemplar_file",
     "frame_decode",
+    "config",
 ];
 
 /// Runs target `target` on `data`; `None` for an unknown target name.
@@ -41,6 +43,7 @@ pub fn feed(target: &str, data: &[u8]) -> Option<Result<(), String>> {
         "bvh" => bvh(data),
         "exemplar_file" => exemplar_file(data),
         "frame_decode" => frame_decode(data),
+        "config" => config(data),
         _ => return None,
     })
 }
@@ -199,4 +202,13 @@ pub fn frame_decode(data: &[u8]) -> Result<(), String> {
     frame?;
     mask?;
     Ok(())
+}
+
+/// A tuning file as `ecpf run --config FILE` reads it: [`ConfigFile::parse`] (TOML syntax,
+/// the file's keys merged over the defaults, every value checked).
+pub fn config(data: &[u8]) -> Result<(), String> {
+    let path = Path::new("fuzz/tuning.toml");
+    ConfigFile::parse(text(data)?, path)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }

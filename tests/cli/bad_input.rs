@@ -96,13 +96,11 @@ fn write_base(dir: &Path) -> PathBuf {
     seq
 }
 
-/// The bytes of the first 4 frames of CMU 131_03 (hierarchy intact), or `None` without the
-/// shared data folder.
-fn short_bvh() -> Option<&'static str> {
-    static BVH: OnceLock<Option<String>> = OnceLock::new();
+/// The bytes of the first 4 frames of CMU 131_03 (hierarchy intact).
+fn short_bvh() -> &'static str {
+    static BVH: OnceLock<String> = OnceLock::new();
     BVH.get_or_init(|| {
-        let shared = crate::shared_dir()?;
-        let full = fs::read_to_string(shared.join("data/mocap/cmu/131_03.bvh")).unwrap();
+        let full = fs::read_to_string(crate::repo_data("mocap/cmu/131_03.bvh")).unwrap();
         let mut out = String::new();
         let mut lines = full.lines();
         for line in lines.by_ref() {
@@ -121,9 +119,8 @@ fn short_bvh() -> Option<&'static str> {
             out.push_str(line);
             out.push('\n');
         }
-        Some(out)
+        out
     })
-    .as_deref()
 }
 
 /// Number of channels the hierarchy of `bvh` declares.
@@ -353,7 +350,7 @@ fn bvh_case(
         expect,
         prepare: Box::new(move |dir| {
             let path = dir.join(format!("{name}.bvh"));
-            fs::write(&path, edit(short_bvh().unwrap())).unwrap();
+            fs::write(&path, edit(short_bvh())).unwrap();
             vec![
                 "synth".into(),
                 "--bvh".into(),
@@ -898,7 +895,7 @@ fn bad_ground_truth() {
 
 #[test]
 fn bad_bvh() {
-    let Some(bvh) = short_bvh() else { return };
+    let bvh = short_bvh();
     let channels = channel_count(bvh);
     let motion = bvh.lines().position(|l| l.trim() == "MOTION").unwrap() + 1;
     // Line numbers (1-based) of the header after MOTION and of the frames.
@@ -1312,7 +1309,7 @@ fn sixteen_bit_and_palette_frames_are_converted_and_accepted() {
 
 #[test]
 fn the_short_bvh_renders() {
-    let Some(bvh) = short_bvh() else { return };
+    let bvh = short_bvh();
     let scratch = Scratch::new("bvh-control");
     let path = scratch.path().join("short.bvh");
     fs::write(&path, bvh).unwrap();
@@ -1321,4 +1318,320 @@ fn the_short_bvh_renders() {
         scratch.path(),
         &["synth", "--bvh", text(&path), "--out", text(&out)].map(String::from),
     );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs that would destroy an input or a file ecpf did not write (issue 35): refused before
+// any work, whatever the flags, and nothing in the case folder changes.
+
+/// The bytes of every file under `dir`, to check that a refused case left them alone.
+fn same_bytes(before: &Tree, dir: &Path) -> bool {
+    *before == read_tree(dir)
+}
+
+#[test]
+fn outputs_never_replace_inputs_or_files_ecpf_did_not_write() {
+    run_corpus(vec![
+        case(
+            "out-is-the-input-take",
+            &["--out", "is the input", "--input"],
+            |dir| {
+                let seq = write_base(dir);
+                let mut args = run_args(&seq, dir, &["--out", text(&seq)]);
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "out-inside-the-input-take",
+            &["--out", "lies inside the input", "--input"],
+            |dir| {
+                let seq = write_base(dir);
+                let mut args = run_args(&seq, dir, &["--out", text(&seq.join("results"))]);
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "out-contains-the-input-take",
+            &["--out", "contains the input", "--input"],
+            |dir| {
+                let seq = write_base(dir);
+                let mut args = run_args(&seq, dir, &["--out", text(dir)]);
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "out-is-the-input-through-dot-dot",
+            &["is the input", "--input"],
+            |dir| {
+                let seq = write_base(dir);
+                let detour = seq.join("cam1").join("..").join("..").join("seq");
+                let mut args = run_args(&seq, dir, &["--out", text(&detour)]);
+                args.push("--force".into());
+                args
+            },
+        ),
+        #[cfg(unix)]
+        case(
+            "out-is-the-input-through-a-link",
+            &["is the input", "--input"],
+            |dir| {
+                let seq = write_base(dir);
+                let link = dir.join("link");
+                std::os::unix::fs::symlink(&seq, &link).unwrap();
+                let mut args = run_args(&seq, dir, &["--out", text(&link)]);
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "mcap-is-the-exemplar-file",
+            &["--mcap", "is the input", "--exemplars"],
+            |dir| {
+                let seq = write_base(dir);
+                let set = dir.join("set.ecpfx");
+                fs::write(&set, exemplar_bytes()).unwrap();
+                let mut args = run_args(
+                    &seq,
+                    dir,
+                    &[
+                        "--filter",
+                        "ecpf",
+                        "--exemplars",
+                        text(&set),
+                        "--mcap",
+                        text(&set),
+                    ],
+                );
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "rrd-is-the-config",
+            &["--rrd", "is the input", "--config"],
+            |dir| {
+                let seq = write_base(dir);
+                let config = dir.join("tuning.toml");
+                fs::write(&config, "").unwrap();
+                let mut args = run_args(
+                    &seq,
+                    dir,
+                    &["--config", text(&config), "--rrd", text(&config)],
+                );
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "force-on-a-folder-ecpf-did-not-write",
+            &["out", "precious.txt", "did not write"],
+            |dir| {
+                let seq = write_base(dir);
+                fs::create_dir_all(dir.join("out")).unwrap();
+                fs::write(dir.join("out/precious.txt"), "keep me").unwrap();
+                let mut args = run_args(&seq, dir, &[]);
+                args.push("--force".into());
+                args
+            },
+        ),
+        case(
+            "compare-force-on-a-folder-ecpf-did-not-write",
+            &["out", "precious.txt", "did not write"],
+            |dir| {
+                fs::create_dir_all(dir.join("out")).unwrap();
+                fs::write(dir.join("out/precious.txt"), "keep me").unwrap();
+                [
+                    "compare",
+                    "--seq",
+                    "walk",
+                    "--frames",
+                    "1..4",
+                    "--init",
+                    "gt",
+                    "--evaluations",
+                    "10",
+                    "--out",
+                    text(&dir.join("out")),
+                    "--force",
+                ]
+                .map(String::from)
+                .to_vec()
+            },
+        ),
+        case(
+            "synth-force-over-the-bvh-folder",
+            &["--out", "contains the input", "--bvh"],
+            |dir| {
+                let path = dir.join("take.bvh");
+                fs::write(&path, "HIERARCHY\n").unwrap();
+                ["synth", "--bvh", text(&path), "--out", text(dir), "--force"]
+                    .map(String::from)
+                    .to_vec()
+            },
+        ),
+        case("edges-output-is-the-input", &["is the input"], |dir| {
+            let seq = write_base(dir);
+            let image = frame(&seq, 1, 1);
+            ["edges", text(&image), text(&image), "--force"]
+                .map(String::from)
+                .to_vec()
+        }),
+    ]);
+}
+
+#[test]
+fn force_replaces_a_folder_ecpf_made_and_nothing_else() {
+    let scratch = Scratch::new("force-marker");
+    let dir = scratch.path();
+    let seq = write_base(dir);
+    let args = run_args(&seq, dir, &[]);
+    run_ok(dir, &args);
+    let out = dir.join("out");
+    assert!(
+        out.join(".ecpf-output").is_file(),
+        "the results carry the marker"
+    );
+    // Without --force an earlier output stays.
+    let again = ecpf(dir).args(&args).output().unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    // With --force it is replaced.
+    let mut forced = args.clone();
+    forced.push("--force".into());
+    run_ok(dir, &forced);
+    // The take ecpf synth wrote carries the marker too.
+    assert!(seq.join(".ecpf-output").is_file());
+    // The working folder is never an output: it has no name of its own.
+    let before = read_tree(dir);
+    let dot = ecpf(dir)
+        .current_dir(&out)
+        .args(run_args(&seq, dir, &["--out", "."]))
+        .arg("--force")
+        .output()
+        .unwrap();
+    assert_eq!(
+        dot.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&dot.stderr)
+    );
+    assert!(same_bytes(&before, dir));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Nesting without a bound (issue 35): every parser refuses any depth with one clean error.
+
+/// `open` repeated `depth` times, then `close` as often.
+fn nested(open: &str, close: &str, depth: usize) -> String {
+    let mut s = open.repeat(depth);
+    s.push_str(&close.repeat(depth));
+    s
+}
+
+/// A BVH whose root holds `depth` joints, each inside the last.
+fn nested_bvh(depth: usize) -> String {
+    let mut s = String::from(
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
+    );
+    for i in 0..depth {
+        s.push_str(&format!(
+            "JOINT j{i}\n{{\n OFFSET 0 1 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        ));
+    }
+    s.push_str("End Site\n{\n OFFSET 0 1 0\n}\n");
+    s.push_str(&"}\n".repeat(depth + 1));
+    s.push_str("MOTION\nFrames: 1\nFrame Time: 0.008333\n");
+    s.push_str(&"0 ".repeat(6 + 3 * depth));
+    s.push('\n');
+    s
+}
+
+#[test]
+fn deep_nesting_is_refused_cleanly() {
+    run_corpus(vec![
+        take_case(
+            "manifest-100000-nested-brackets",
+            &["sequence.json", "recursion limit"],
+            |seq| fs::write(manifest_path(seq), nested("[", "]", 100_000)).unwrap(),
+        ),
+        take_case(
+            "manifest-100000-nested-objects",
+            &["sequence.json", "recursion limit"],
+            |seq| fs::write(manifest_path(seq), nested("{\"a\":", "}", 100_000)).unwrap(),
+        ),
+        take_case(
+            "manifest-field-100000-deep",
+            &["sequence.json", "recursion limit"],
+            |seq| {
+                let text = format!(
+                    "{{\"format\": \"ecpf-sequence/1\", \"cameras\": {}}}",
+                    nested("[", "]", 100_000)
+                );
+                fs::write(manifest_path(seq), text).unwrap()
+            },
+        ),
+        case("config-100000-nested-arrays", &["deep.toml"], |dir| {
+            let seq = write_base(dir);
+            let config = dir.join("deep.toml");
+            fs::write(&config, format!("x = {}\n", nested("[", "]", 100_000))).unwrap();
+            run_args(&seq, dir, &["--config", text(&config)])
+        }),
+        case("config-100000-nested-tables", &["deep.toml"], |dir| {
+            let seq = write_base(dir);
+            let config = dir.join("deep.toml");
+            fs::write(&config, format!("x = {}\n", nested("{a=", "}", 100_000))).unwrap();
+            run_args(&seq, dir, &["--config", text(&config)])
+        }),
+        case("bvh-100000-nested-joints", &["deep.bvh"], |dir| {
+            let path = dir.join("deep.bvh");
+            fs::write(&path, nested_bvh(100_000)).unwrap();
+            [
+                "synth",
+                "--bvh",
+                text(&path),
+                "--out",
+                text(&dir.join("out")),
+            ]
+            .map(String::from)
+            .to_vec()
+        }),
+        take_case(
+            "ground-truth-100000-nested-quotes",
+            &["ground_truth.csv"],
+            |seq| {
+                fs::write(
+                    seq.join("ground_truth.csv"),
+                    format!("frame,joint,x,y,z\n{}\n", nested("\"", "\"", 100_000)),
+                )
+                .unwrap()
+            },
+        ),
+    ]);
+}
+
+#[cfg(unix)]
+#[test]
+fn edges_never_writes_through_a_planted_link() {
+    let scratch = Scratch::new("edges-link");
+    let dir = scratch.path();
+    let seq = write_base(dir);
+    let victim = dir.join("victim.txt");
+    fs::write(&victim, "precious").unwrap();
+    let out = dir.join("edges.png");
+    // The temporary name the old `ecpf edges` wrote to.
+    std::os::unix::fs::symlink(&victim, dir.join("edges.tmp.png")).unwrap();
+    let result = ecpf(dir)
+        .args(["edges", text(&frame(&seq, 1, 1)), text(&out)])
+        .output()
+        .unwrap();
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    assert_eq!(fs::read_to_string(&victim).unwrap(), "precious");
+    assert!(load(&out).width() > 0);
 }

@@ -379,10 +379,10 @@ fn frame_steps() {
 // CMU subject 131
 // ---------------------------------------------------------------------------------------------
 
-fn cmu(take: &str) -> Option<(PathBuf, Bvh)> {
-    let path = crate::shared_dir()?.join("data/mocap/cmu").join(take);
+fn cmu(take: &str) -> (PathBuf, Bvh) {
+    let path = crate::repo_data("mocap/cmu").join(take);
     let bvh = Bvh::load(&path).unwrap();
-    Some((path, bvh))
+    (path, bvh)
 }
 
 #[test]
@@ -392,7 +392,7 @@ fn cmu_131_takes_parse_with_cmu_units_and_y_up() {
         ("131_02.bvh", 1247),
         ("131_03.bvh", 1102),
     ] {
-        let Some((_, bvh)) = cmu(take) else { return };
+        let (_, bvh) = cmu(take);
         assert_eq!(bvh.frame_count(), frames, "{take}");
         assert_eq!(bvh.frame_time_s(), 0.0083333, "{take}");
         assert_eq!(frame_step_for(bvh.fps(), 60.0).unwrap(), 2);
@@ -417,9 +417,7 @@ fn cmu_131_takes_parse_with_cmu_units_and_y_up() {
 
 #[test]
 fn cmu_131_03_height_ground_turn_and_ik_round_trip() {
-    let Some((_, bvh)) = cmu("131_03.bvh") else {
-        return;
-    };
+    let (_, bvh) = cmu("131_03.bvh");
     let import = BvhImport::default();
     let map = JointMap::cmu();
     let take = bvh_import(&bvh, &import, &map).unwrap();

@@ -285,11 +285,13 @@ fn save_load_round_trip_and_refusals() {
 fn the_cache_is_written_once_then_loaded() {
     let dir = temp_dir("cache");
     let params = small_params();
-    let (first, status) = cached_exemplar_set_with_status(&dir, &params).unwrap();
+    let (first, status) =
+        cached_exemplar_set_with_status(&dir, &params, &ecpf_cli::progress::Silent).unwrap();
     let file = dir.join(cache_file_name(&params).unwrap());
     assert_eq!(status, CacheStatus::Built(file.clone()));
     assert!(file.is_file() && sidecar_path(&file).is_file());
-    let (second, status) = cached_exemplar_set_with_status(&dir, &params).unwrap();
+    let (second, status) =
+        cached_exemplar_set_with_status(&dir, &params, &ecpf_cli::progress::Silent).unwrap();
     assert_eq!(status, CacheStatus::Loaded(file.clone()));
     assert_eq!(first.to_bytes(), second.to_bytes());
     assert_eq!(
@@ -316,14 +318,20 @@ fn the_cache_is_written_once_then_loaded() {
 
     // A corrupted cache file is rebuilt.
     std::fs::write(&file, b"ECPFEXM\0garbage").unwrap();
-    let (rebuilt, status) = cached_exemplar_set_with_status(&dir, &params).unwrap();
+    let (rebuilt, status) =
+        cached_exemplar_set_with_status(&dir, &params, &ecpf_cli::progress::Silent).unwrap();
     assert_eq!(status, CacheStatus::Built(file.clone()));
     assert_eq!(rebuilt.to_bytes(), first.to_bytes());
 
     // A cache that cannot be written: built in memory.
     let blocked = dir.join("not-a-folder");
     std::fs::write(&blocked, b"").unwrap();
-    let (set, status) = cached_exemplar_set_with_status(&blocked.join("cache"), &params).unwrap();
+    let (set, status) = cached_exemplar_set_with_status(
+        &blocked.join("cache"),
+        &params,
+        &ecpf_cli::progress::Silent,
+    )
+    .unwrap();
     assert!(
         matches!(status, CacheStatus::BuiltUncached(_)),
         "{status:?}"

@@ -285,11 +285,8 @@ fn on_real_footage_the_track_is_kept_through_poor_silhouettes() {
     // where the SSDs run below the lost threshold on about half the frames. The tracker
     // replaces its track only by exemplar readings that fit better, so it is re-initialised on
     // a few frames, not on every frame that counts as lost.
-    let Some(shared) = crate::shared_dir() else {
-        return;
-    };
     let mut source =
-        ecpf_cli::sequence::Sequence::open(&shared.join("data/real/sports2d-walk")).unwrap();
+        ecpf_cli::sequence::Sequence::open(&crate::repo_data("real/sports2d-walk")).unwrap();
     let info = source.info().clone();
     let frames = FrameSelection::default()
         .apply(info.frame_start, info.frame_count)

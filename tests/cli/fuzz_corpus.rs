@@ -82,3 +82,8 @@ fn exemplar_file() {
 fn frame_decode() {
     run("frame_decode");
 }
+
+#[test]
+fn config() {
+    run("config");
+}

@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod bvh;
+mod determinism;
 mod exemplars;
 mod faults;
 mod frames;
@@ -21,22 +22,18 @@ pub fn data_path(relative: &str) -> std::path::PathBuf {
         .join(relative)
 }
 
-/// The shared data folder (`<repo>/../shared`, or `$ECPF_SHARED_DIR`), or `None` when it is
-/// absent; tests that need it fail under CI (`CI` set) and are skipped elsewhere.
-pub fn shared_dir() -> Option<std::path::PathBuf> {
-    let dir = std::env::var_os("ECPF_SHARED_DIR")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
-        });
-    if dir.is_dir() {
-        Some(dir)
-    } else if std::env::var_os("CI").is_some() {
-        panic!("shared data folder {} is missing under CI", dir.display());
-    } else {
-        eprintln!("skipping: shared data folder {} is absent", dir.display());
-        None
-    }
+/// Absolute path of a file or folder under the repository's `data/` (the motion capture and
+/// real footage shipped with ecpf); it must be there.
+pub fn repo_data(relative: &str) -> std::path::PathBuf {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data")
+        .join(relative);
+    assert!(
+        path.exists(),
+        "{} is missing from the repository",
+        path.display()
+    );
+    path
 }
 
 /// A fresh folder under the system temp folder for one test, removed on drop.

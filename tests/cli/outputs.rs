@@ -683,23 +683,250 @@ fn a_folder_take_runs_and_an_unwritable_output_fails_before_the_run() {
     assert!(started.elapsed().as_secs() < 30);
 }
 
+/// A running `ecpf` whose stderr lines arrive on a channel, so a test can wait for a stage.
 #[cfg(unix)]
-#[test]
-fn sigint_and_sigterm_leave_complete_readable_outputs() {
-    for signal in ["INT", "TERM"] {
-        interrupted_run_leaves_complete_outputs(signal);
-    }
+struct Running {
+    child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    seen: Vec<String>,
 }
 
 #[cfg(unix)]
-fn interrupted_run_leaves_complete_outputs(signal: &str) {
-    let scratch = crate::Scratch::new(&format!("sig{signal}"));
-    let dir = scratch.path().to_path_buf();
-    let out = dir.join("results");
-    let mcap = dir.join("run.mcap");
-    let rrd = dir.join("run.rrd");
-    let child = ecpf()
-        .args([
+impl Running {
+    fn start(args: &[&str], cache: &Path) -> Self {
+        use std::io::BufRead as _;
+        let mut child = ecpf()
+            .args(args)
+            .env("ECPF_CACHE_DIR", cache)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stderr = child.stderr.take().unwrap();
+        let (send, lines) = std::sync::mpsc::channel();
+        std::thread::Builder::new()
+            .name("ecpf-stderr".into())
+            .spawn(move || {
+                for line in std::io::BufReader::new(stderr).lines() {
+                    let Ok(line) = line else { break };
+                    if send.send(line).is_err() {
+                        break;
+                    }
+                }
+            })
+            .unwrap();
+        Self {
+            child,
+            lines,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Waits (at most 10 minutes) for a stderr line holding `needle`.
+    fn wait_for(&mut self, needle: &str) {
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(600);
+        while std::time::Instant::now() < deadline {
+            match self
+                .lines
+                .recv_timeout(std::time::Duration::from_millis(200))
+            {
+                Ok(line) => {
+                    let hit = line.contains(needle);
+                    self.seen.push(line);
+                    if hit {
+                        return;
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        panic!(
+            "no line with `{needle}`; stderr so far:\n{}",
+            self.seen.join("\n")
+        );
+    }
+
+    fn signal(&self, signal: &str) {
+        let killed = Command::new("kill")
+            .args([&format!("-{signal}"), &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+    }
+
+    /// The exit code, and every stderr line.
+    fn finish(mut self) -> (Option<i32>, String) {
+        let status = self.child.wait().unwrap();
+        self.seen.extend(self.lines.try_iter());
+        (status.code(), self.seen.join("\n"))
+    }
+}
+
+/// Whatever is left under `dir` that ecpf uses while writing (staging folders, probes).
+fn temporaries(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut found = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if name.contains(".ecpf-tmp-")
+                || name.contains(".ecpf-old-")
+                || name.contains(".ecpf-probe-")
+            {
+                found.push(path.clone());
+            }
+            if path.is_dir() && !path.is_symlink() {
+                stack.push(path);
+            }
+        }
+    }
+    found
+}
+
+/// The results folder, the MCAP file and the Rerun recording of an interrupted run all read
+/// back and hold the same `frames` frames; returns that count.
+#[cfg(unix)]
+fn complete_outputs(out: &Path, mcap: &Path, rrd: &Path) -> usize {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let frames = summary["frames"].as_u64().unwrap() as usize;
+    let (_, rows) = csv_rows(&out.join("joints.csv"));
+    assert_eq!(rows.len(), 15 * frames);
+    let bvh = Bvh::load(&out.join("motion.bvh")).unwrap();
+    assert_eq!(bvh.frame_count(), frames);
+    assert!(out.join(".ecpf-output").is_file());
+    let bytes = std::fs::read(mcap).unwrap();
+    let estimates = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/ecpf/estimate")
+        .count();
+    assert_eq!(estimates, frames);
+    assert!(
+        mcap::Summary::read(&bytes).unwrap().is_some(),
+        "the MCAP has its summary"
+    );
+    #[cfg(feature = "rerun")]
+    {
+        let file = std::io::BufReader::new(std::fs::File::open(rrd).unwrap());
+        let mut messages = 0;
+        for message in rerun::external::re_log_encoding::DecoderApp::decode_eager(file).unwrap() {
+            let _decoded = message.unwrap();
+            messages += 1;
+        }
+        assert!(messages > 0, "the recording decodes");
+    }
+    #[cfg(not(feature = "rerun"))]
+    let _ = rrd;
+    frames
+}
+
+/// When a Ctrl-C (or SIGTERM) arrives in a run.
+#[cfg(unix)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Moment {
+    /// While the default exemplar set is being built (an empty cache).
+    Loading,
+    /// While frames are tracked.
+    Tracking,
+    /// While the outputs are written at the end.
+    Writing,
+}
+
+#[cfg(unix)]
+fn interrupted_run(moment: Moment, signal: &str) {
+    let scratch = crate::Scratch::new(&format!("sig-{moment:?}-{signal}"));
+    let dir = scratch.path();
+    let (out, mcap, rrd) = (
+        dir.join("results"),
+        dir.join("run.mcap"),
+        dir.join("run.rrd"),
+    );
+    let (filter, frames) = match moment {
+        Moment::Loading => ("ecpf", "1..480"),
+        Moment::Tracking => ("pf", "1..480"),
+        Moment::Writing => ("pf", "1..20"),
+    };
+    let mut args = vec![
+        "run",
+        "--seq",
+        "walk",
+        "--frames",
+        frames,
+        "--filter",
+        filter,
+        "--init",
+        "gt",
+        "--particles",
+        "300",
+        "--out",
+        out.to_str().unwrap(),
+        "--mcap",
+        mcap.to_str().unwrap(),
+    ];
+    if cfg!(feature = "rerun") {
+        args.extend(["--rrd", rrd.to_str().unwrap()]);
+    }
+    let mut run = Running::start(&args, &dir.join("cache"));
+    run.wait_for(match moment {
+        Moment::Loading => "rendering",
+        Moment::Tracking => "frames/s",
+        Moment::Writing => "writing the outputs",
+    });
+    run.signal(signal);
+    let (code, stderr) = run.finish();
+    let done = complete_outputs(&out, &mcap, &rrd);
+    match moment {
+        Moment::Loading => {
+            assert_eq!(code, Some(130), "{stderr}");
+            assert_eq!(done, 0, "no frame is tracked while the exemplars load");
+        }
+        Moment::Tracking => {
+            assert_eq!(code, Some(130), "{stderr}");
+            assert!(done > 0 && done < 480, "{done} frames done");
+        }
+        // The frames were all done; the signal may land before the last file or after.
+        Moment::Writing => {
+            assert!(matches!(code, Some(0 | 130)), "{code:?}: {stderr}");
+            assert_eq!(done, 20);
+        }
+    }
+    assert_eq!(
+        temporaries(dir),
+        Vec::<std::path::PathBuf>::new(),
+        "{stderr}"
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn interrupted_while_the_exemplars_load_the_outputs_hold_no_frame() {
+    interrupted_run(Moment::Loading, "INT");
+}
+
+#[cfg(unix)]
+#[test]
+fn interrupted_while_tracking_the_outputs_hold_the_frames_done() {
+    interrupted_run(Moment::Tracking, "INT");
+    interrupted_run(Moment::Tracking, "TERM");
+}
+
+#[cfg(unix)]
+#[test]
+fn interrupted_while_writing_the_outputs_are_complete() {
+    interrupted_run(Moment::Writing, "INT");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_second_ctrl_c_leaves_no_temporary_file() {
+    let scratch = crate::Scratch::new("sig-twice");
+    let dir = scratch.path();
+    let (out, mcap) = (dir.join("results"), dir.join("run.mcap"));
+    let mut run = Running::start(
+        &[
             "run",
             "--seq",
             "walk",
@@ -709,48 +936,31 @@ fn interrupted_run_leaves_complete_outputs(signal: &str) {
             "gt",
             "--particles",
             "300",
-            "--quiet",
             "--out",
             out.to_str().unwrap(),
             "--mcap",
             mcap.to_str().unwrap(),
-            "--rrd",
-            rrd.to_str().unwrap(),
-        ])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_secs(4));
-    let killed = Command::new("kill")
-        .args([&format!("-{signal}"), &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    let output = child.wait_with_output().unwrap();
-    assert_eq!(
-        output.status.code(),
-        Some(130),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+        ],
+        &dir.join("cache"),
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["interrupted"], true);
-    let frames = summary["frames"].as_u64().unwrap() as usize;
-    assert!(frames > 0 && frames < 480, "{frames} frames done");
-    let (_, rows) = csv_rows(&out.join("joints.csv"));
-    assert_eq!(rows.len(), 15 * frames);
-    let bvh = Bvh::load(&out.join("motion.bvh")).unwrap();
-    assert_eq!(bvh.frame_count(), frames);
-    let bytes = std::fs::read(&mcap).unwrap();
-    let estimates = mcap::MessageStream::new(&bytes)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == "/ecpf/estimate")
-        .count();
-    assert_eq!(estimates, frames);
-    assert!(std::fs::metadata(&rrd).unwrap().len() > 0);
+    run.wait_for("frames/s");
+    run.signal("INT");
+    run.signal("INT");
+    let (code, stderr) = run.finish();
+    assert_eq!(code, Some(130), "{stderr}");
+    assert_eq!(
+        temporaries(dir),
+        Vec::<std::path::PathBuf>::new(),
+        "{stderr}"
+    );
+    // Whatever was already in place is complete.
+    if mcap.exists() {
+        let bytes = std::fs::read(&mcap).unwrap();
+        assert!(mcap::Summary::read(&bytes).unwrap().is_some());
+    }
+    if out.exists() {
+        assert!(out.join("summary.json").is_file());
+    }
 }
 
 #[test]

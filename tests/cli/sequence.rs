@@ -377,7 +377,7 @@ fn leftovers(parent: &Path) -> Vec<String> {
     fs::read_dir(parent)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".tmp-") || n.contains(".old-"))
+        .filter(|n| n.contains(".ecpf-tmp-") || n.contains(".ecpf-old-"))
         .collect()
 }
 
@@ -413,17 +413,25 @@ fn writer_leaves_nothing_behind_when_the_source_fails() {
 }
 
 #[test]
-fn writer_refuses_a_non_empty_folder_unless_forced() {
+fn writer_replaces_only_a_folder_it_wrote_and_only_when_forced() {
     let scratch = Scratch::new("force");
     let out = scratch.path().join("take");
     fs::create_dir_all(&out).unwrap();
     fs::write(out.join("keep.txt"), "mine").unwrap();
     let mut source = memory_source();
-    let e = write_sequence(&mut source, &[10, 11], &out, &WriteOptions::default()).unwrap_err();
-    assert_has(&e.to_string(), &["take", "not empty", "--force"]);
-    assert_eq!(fs::read_to_string(out.join("keep.txt")).unwrap(), "mine");
-    assert!(leftovers(scratch.path()).is_empty());
-
+    // A folder ecpf did not write is never replaced, even when forced.
+    for force in [false, true] {
+        let e = write_sequence(&mut source, &[10, 11], &out, &WriteOptions { force }).unwrap_err();
+        assert_has(&e.to_string(), &["take", "keep.txt", "did not write"]);
+        assert_eq!(fs::read_to_string(out.join("keep.txt")).unwrap(), "mine");
+        assert!(leftovers(scratch.path()).is_empty());
+    }
+    fs::remove_file(out.join("keep.txt")).unwrap();
+    write_sequence(&mut source, &[10, 11], &out, &WriteOptions::default()).unwrap();
+    assert!(out.join(".ecpf-output").is_file());
+    // What ecpf wrote is replaced when forced, and only then.
+    let e = write_sequence(&mut source, &[10, 11, 12], &out, &WriteOptions::default()).unwrap_err();
+    assert_has(&e.to_string(), &["take", "--force"]);
     write_sequence(
         &mut source,
         &[10, 11, 12],
@@ -431,10 +439,6 @@ fn writer_refuses_a_non_empty_folder_unless_forced() {
         &WriteOptions { force: true },
     )
     .unwrap();
-    assert!(
-        !out.join("keep.txt").exists(),
-        "the old folder was replaced"
-    );
     assert_eq!(Sequence::open(&out).unwrap().info().frame_count, 3);
     assert!(leftovers(scratch.path()).is_empty());
 
@@ -522,10 +526,7 @@ fn tiny_fixture_reads_as_written_by_hand() {
 
 #[test]
 fn sports2d_walk_video_opens_and_reads() {
-    let Some(shared) = crate::shared_dir() else {
-        return;
-    };
-    let mut seq = Sequence::open(&shared.join("data/real/sports2d-walk")).unwrap();
+    let mut seq = Sequence::open(&crate::repo_data("real/sports2d-walk")).unwrap();
     assert!(seq.warnings().is_empty(), "{:?}", seq.warnings());
     let info = seq.info().clone();
     assert_eq!((info.frame_start, info.frame_count), (1, 117));
@@ -541,10 +542,7 @@ fn sports2d_walk_video_opens_and_reads() {
 
 #[test]
 fn parsec_bodytrack_opens_and_reads_with_masks() {
-    let Some(shared) = crate::shared_dir() else {
-        return;
-    };
-    let mut seq = Sequence::open(&shared.join("data/real/parsec-bodytrack")).unwrap();
+    let mut seq = Sequence::open(&crate::repo_data("real/parsec-bodytrack")).unwrap();
     assert!(seq.warnings().is_empty(), "{:?}", seq.warnings());
     let info = seq.info().clone();
     assert_eq!((info.frame_start, info.frame_count), (0, 2));

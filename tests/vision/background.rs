@@ -380,26 +380,17 @@ fn components_far_from_the_largest_are_dropped_and_near_ones_kept() {
     }
 }
 
-/// `$ECPF_SHARED_DIR` if set, else `<repo>/../shared` (repo = `CARGO_MANIFEST_DIR/../..`).
-fn shared_dir() -> Option<PathBuf> {
-    let base = match std::env::var_os("ECPF_SHARED_DIR") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    };
-    Some(base)
-}
-
-/// The real-data folder, or `None` (skip) when it is missing outside CI.
+/// A real take shipped under the repository's `data/real/`; it must be there.
 fn real_folder(name: &str) -> Option<PathBuf> {
-    let dir = shared_dir()?.join("data/real").join(name);
-    if dir.is_dir() {
-        return Some(dir);
-    }
-    if std::env::var_os("CI").is_some() {
-        panic!("real data folder {} missing (CI is set)", dir.display());
-    }
-    eprintln!("skipping: real data folder {} not found", dir.display());
-    None
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/real")
+        .join(name);
+    assert!(
+        dir.is_dir(),
+        "{} is missing from the repository",
+        dir.display()
+    );
+    Some(dir)
 }
 
 struct Blob {

@@ -55,6 +55,9 @@ pub enum SequenceError {
         /// The core's error.
         source: ecpf_core::CoreError,
     },
+    /// The work was stopped on request (Ctrl-C) before it was done; nothing was written.
+    #[error("interrupted")]
+    Interrupted,
     /// An error of the vision crate (rendering, edges).
     #[error(transparent)]
     Vision(#[from] ecpf_vision::VisionError),

@@ -129,6 +129,7 @@ use serde::{Deserialize, Serialize};
 use crate::bvh::{Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_states};
 use crate::error::{Result, SequenceError};
 use crate::gait::{self, Motion, MotionParams};
+use crate::progress::Progress;
 use crate::synth::{EVALUATION_SEEDS, FOCAL_PX, IMAGE_HEIGHT, IMAGE_WIDTH, subject_shape};
 
 /// Version of the building procedure. Bumped whenever a change of this module changes the
@@ -679,7 +680,8 @@ fn render_job(
     Ok(Some(e))
 }
 
-/// Renders every job, in parallel over groups of `group` consecutive jobs, in order.
+/// Renders every job, in parallel over groups of `group` consecutive jobs, in order; each
+/// group is a step of `progress`, which may stop the work between groups.
 fn render_all(
     jobs: &[ViewJob],
     group: usize,
@@ -687,14 +689,18 @@ fn render_all(
     rasters: &[Vec<Vec<Rasterizer>>],
     params: &BuildParams,
     features: &FeatureParams,
+    progress: &dyn Progress,
 ) -> Result<(Vec<Exemplar>, usize)> {
     let rendered: Vec<Result<Vec<Option<Exemplar>>>> = jobs
         .par_chunks(group.max(1))
         .map(|chunk| {
-            chunk
+            crate::progress::check(progress)?;
+            let out = chunk
                 .iter()
                 .map(|j| render_job(j, takes, rasters, params, features))
-                .collect()
+                .collect();
+            progress.advance(chunk.len());
+            out
         })
         .collect();
     let mut out = Vec::with_capacity(jobs.len());
@@ -882,8 +888,9 @@ struct DistanceMatrix {
 }
 
 impl DistanceMatrix {
-    /// Computes every entry once (parallel over rows).
-    fn of(desc: &[f32]) -> Self {
+    /// Computes every entry once (parallel over rows; `progress` counts rows and may stop
+    /// the work).
+    fn of(desc: &[f32], progress: &dyn Progress) -> Result<Self> {
         let n = desc.len() / DESCRIPTOR_LEN;
         let mut upper = vec![0.0f32; n * n.saturating_sub(1) / 2];
         let mut rows = Vec::with_capacity(n);
@@ -893,14 +900,17 @@ impl DistanceMatrix {
             rows.push((i, row));
             rest = tail;
         }
-        rows.into_par_iter().for_each(|(i, row)| {
+        rows.into_par_iter().try_for_each(|(i, row)| {
+            crate::progress::check(progress)?;
             let a = &desc[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN];
             for (k, o) in row.iter_mut().enumerate() {
                 let j = i + 1 + k;
                 *o = anchored_distance(a, &desc[j * DESCRIPTOR_LEN..(j + 1) * DESCRIPTOR_LEN]);
             }
-        });
-        Self { n, upper }
+            progress.advance(1);
+            Ok::<(), SequenceError>(())
+        })?;
+        Ok(Self { n, upper })
     }
 
     /// Where row `i`'s entries `j > i` start in `upper`.
@@ -985,8 +995,9 @@ impl Assignment {
 }
 
 /// k-medoids of `n` points with distance matrix `d`: seeded k-medoids++ initialisation, then
-/// FasterPAM swaps (see the [module docs](self)). Requires `1 ≤ k < n`.
-fn k_medoids(d: &DistanceMatrix, k: usize, seed: u64) -> Medoids {
+/// FasterPAM swaps (see the [module docs](self)). Requires `1 ≤ k < n`. `progress` counts
+/// the swap passes and may stop the work between candidates.
+fn k_medoids(d: &DistanceMatrix, k: usize, seed: u64, progress: &dyn Progress) -> Result<Medoids> {
     let n = d.n;
     let mut row = Vec::with_capacity(n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -1051,13 +1062,13 @@ fn k_medoids(d: &DistanceMatrix, k: usize, seed: u64) -> Medoids {
                 best = i;
             }
         }
-        return Medoids {
+        return Ok(Medoids {
             indices: vec![best],
             passes: 1,
             swaps: usize::from(best != medoids[0]),
             initial_mean,
             mean: sums[best] / n as f64,
-        };
+        });
     }
     let mut removal = vec![0.0f64; kk];
     let compute_removal = |a: &Assignment, removal: &mut [f64]| {
@@ -1076,6 +1087,9 @@ fn k_medoids(d: &DistanceMatrix, k: usize, seed: u64) -> Medoids {
         passes += 1;
         let mut swapped = false;
         for c in 0..n {
+            if c % 1024 == 0 {
+                crate::progress::check(progress)?;
+            }
             if last_swap == Some(c) && !swapped {
                 break 'passes;
             }
@@ -1125,19 +1139,20 @@ fn k_medoids(d: &DistanceMatrix, k: usize, seed: u64) -> Medoids {
                 last_swap = Some(c);
             }
         }
+        progress.advance(1);
         if !swapped {
             break;
         }
     }
     let mean = a.total() / n as f64;
     medoids.sort_unstable();
-    Medoids {
+    Ok(Medoids {
         indices: medoids,
         passes,
         swaps,
         initial_mean,
         mean,
-    }
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1189,6 +1204,7 @@ fn coverage(
     desc: &[f32],
     kept: &[usize],
     features: &FeatureParams,
+    progress: &dyn Progress,
 ) -> Result<Coverage> {
     let n = candidates.len();
     let params = features.shape_context;
@@ -1216,6 +1232,7 @@ fn coverage(
     let (mut short_medoid, mut short_all) = (Vec::new(), Vec::new());
     let (mut anchored_typical, mut short_typical) = (Vec::new(), Vec::new());
     for (h, hd) in held.iter().zip(held_desc.chunks_exact(DESCRIPTOR_LEN)) {
+        crate::progress::check(progress)?;
         let dist: Vec<f32> = desc
             .par_chunks_exact(DESCRIPTOR_LEN)
             .map(|c| anchored_distance(hd, c))
@@ -1260,6 +1277,7 @@ fn coverage(
                 .filter(|&&(j, _)| j < kept.len())
                 .map(|&(_, s)| s),
         ));
+        progress.advance(1);
     }
     Ok(Coverage {
         holdout: held.len(),
@@ -1277,6 +1295,15 @@ const DISTANCE_DESCRIPTION: &str = "anchored shape contexts: eq. (11) over 15 fi
 /// the same parameters (and CMU files) give byte-identical [`ExemplarSet::to_bytes`] and the
 /// same provenance.
 pub fn build_exemplar_set(params: &BuildParams) -> Result<(ExemplarSet, Provenance)> {
+    build_exemplar_set_with(params, &crate::progress::Silent)
+}
+
+/// [`build_exemplar_set`], telling `progress` each stage (rendering, distances, k-medoids,
+/// coverage) and stopping with [`SequenceError::Interrupted`] when it says so.
+pub fn build_exemplar_set_with(
+    params: &BuildParams,
+    progress: &dyn Progress,
+) -> Result<(ExemplarSet, Provenance)> {
     params.validate()?;
     let features = FeatureParams::default();
     let cmu = cmu_files(params);
@@ -1326,7 +1353,9 @@ pub fn build_exemplar_set(params: &BuildParams) -> Result<(ExemplarSet, Provenan
         });
     }
     let group = params.headings * ne * nd;
-    let (candidates, rejected) = render_all(&jobs, group, &takes, &rasters, params, &features)?;
+    progress.stage(&format!("rendering {} candidates", jobs.len()), jobs.len());
+    let (candidates, rejected) =
+        render_all(&jobs, group, &takes, &rasters, params, &features, progress)?;
     if candidates.is_empty() {
         return Err(SequenceError::Argument {
             name: "candidates",
@@ -1351,7 +1380,15 @@ pub fn build_exemplar_set(params: &BuildParams) -> Result<(ExemplarSet, Provenan
         })
         .filter(|j| !takes[j.take].states.is_empty())
         .collect();
-    let (held, _) = render_all(&held_jobs, 1, &takes, &rasters, params, &features)?;
+    let (held, _) = render_all(
+        &held_jobs,
+        1,
+        &takes,
+        &rasters,
+        params,
+        &features,
+        &crate::progress::Cancel(progress),
+    )?;
 
     let n = candidates.len();
     let desc = descriptors_of(&candidates);
@@ -1364,17 +1401,28 @@ pub fn build_exemplar_set(params: &BuildParams) -> Result<(ExemplarSet, Provenan
             mean: 0.0,
         }
     } else {
-        k_medoids(&DistanceMatrix::of(&desc), params.target, params.seed)
+        progress.stage(&format!("comparing {n} candidates pairwise"), n);
+        let distances = DistanceMatrix::of(&desc, progress)?;
+        progress.stage(
+            &format!("choosing {} exemplars (k-medoids)", params.target),
+            MAX_SWAP_PASSES,
+        );
+        k_medoids(&distances, params.target, params.seed, progress)?
     };
     let coverage = if held.is_empty() {
         None
     } else {
+        progress.stage(
+            &format!("measuring coverage on {} held-out views", held.len()),
+            held.len(),
+        );
         Some(coverage(
             &held,
             &candidates,
             &desc,
             &medoids.indices,
             &features,
+            progress,
         )?)
     };
     drop(desc);
@@ -1620,13 +1668,14 @@ pub enum CacheStatus {
 pub fn cached_exemplar_set_with_status(
     dir: &Path,
     params: &BuildParams,
+    progress: &dyn Progress,
 ) -> Result<(ExemplarSet, CacheStatus)> {
     params.validate()?;
     let path = dir.join(cache_file_name(params)?);
     if let Ok(set) = load_exemplar_set(&path) {
         return Ok((set, CacheStatus::Loaded(path)));
     }
-    let (set, provenance) = build_exemplar_set(params)?;
+    let (set, provenance) = build_exemplar_set_with(params, progress)?;
     let status = match std::fs::create_dir_all(dir)
         .map_err(|e| io_error(dir, e))
         .and_then(|()| save_exemplar_set(&set, &provenance, &path, true))
@@ -1637,19 +1686,25 @@ pub fn cached_exemplar_set_with_status(
     Ok((set, status))
 }
 
-/// [`cached_exemplar_set_with_status`] without the status.
+/// [`cached_exemplar_set_with_status`] without the status or progress.
 pub fn cached_exemplar_set_in(dir: &Path, params: &BuildParams) -> Result<ExemplarSet> {
-    cached_exemplar_set_with_status(dir, params).map(|(set, _)| set)
+    cached_exemplar_set_with_status(dir, params, &crate::progress::Silent).map(|(set, _)| set)
 }
 
 /// The default exemplar set ([`BuildParams::default`]): loaded from the cache folder
-/// ([`default_cache_dir`]), or built on first use (tens of seconds) and cached there; built in
-/// memory when there is no cache folder or it cannot be written.
-pub fn default_exemplar_set() -> Result<ExemplarSet> {
+/// ([`default_cache_dir`]), or built on first use and cached there (`progress` hears of the
+/// build and may stop it); built in memory when there is no cache folder or it cannot be
+/// written.
+pub fn default_exemplar_set(progress: &dyn Progress) -> Result<(ExemplarSet, CacheStatus)> {
     let params = BuildParams::default();
     match default_cache_dir() {
-        Some(dir) => cached_exemplar_set_in(&dir, &params),
-        None => build_exemplar_set(&params).map(|(set, _)| set),
+        Some(dir) => cached_exemplar_set_with_status(&dir, &params, progress),
+        None => build_exemplar_set_with(&params, progress).map(|(set, _)| {
+            (
+                set,
+                CacheStatus::BuiltUncached("no cache folder".to_string()),
+            )
+        }),
     }
 }
 
@@ -1765,7 +1820,7 @@ mod tests {
         for n in [0usize, 1, 2, 5, 9] {
             let desc: Vec<f32> = (0..n * DESCRIPTOR_LEN).map(|_| rng.random()).collect();
             let at = |i: usize| &desc[i * DESCRIPTOR_LEN..(i + 1) * DESCRIPTOR_LEN];
-            let d = DistanceMatrix::of(&desc);
+            let d = DistanceMatrix::of(&desc, &crate::progress::Silent).unwrap();
             assert_eq!(d.upper.len(), n * n.saturating_sub(1) / 2);
             let mut row = Vec::new();
             for i in 0..n {

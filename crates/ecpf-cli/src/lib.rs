@@ -51,6 +51,7 @@ pub mod mcap_log;
 pub mod metrics;
 pub mod output;
 pub mod plot;
+pub mod progress;
 #[cfg(feature = "rerun")]
 pub mod rerun_log;
 pub mod run;

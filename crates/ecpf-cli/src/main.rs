@@ -355,7 +355,11 @@ fn bad(e: impl Into<anyhow::Error>) -> anyhow::Error {
 }
 
 fn synth_command(args: &SynthArgs) -> anyhow::Result<()> {
+    exit_on_interrupt();
     let selection = args.selection.selection().map_err(bad)?;
+    if let Some(bvh) = &args.bvh {
+        check_apart(("--out", &args.out), &[("--bvh", bvh.clone())])?;
+    }
     let mut take = match &args.bvh {
         None => synth::builtin(&args.seq, args.seed).map_err(bad)?,
         Some(path) => {
@@ -447,23 +451,37 @@ fn parse_cameras(text: &str, count: usize) -> anyhow::Result<Vec<usize>> {
     Ok(out)
 }
 
+/// Whether the first Ctrl-C stops the work and exits at once (work with no partial result to
+/// keep, such as writing a sequence folder) rather than asking it to finish.
+static EXIT_ON_FIRST_STOP: AtomicBool = AtomicBool::new(false);
+
 /// The Ctrl-C flag: the first Ctrl-C (or SIGTERM) asks the run to stop after the current
-/// frame and finish its files; a second one exits at once.
+/// frame and finish its files (or the exemplar build to stop); a second one removes every
+/// output not yet complete and exits at once. Installed before any output exists.
 fn stop_flag() -> &'static AtomicBool {
     static STOP: OnceLock<&'static AtomicBool> = OnceLock::new();
     STOP.get_or_init(|| {
         let flag: &'static AtomicBool = Box::leak(Box::new(AtomicBool::new(false)));
         let result = ctrlc::set_handler(move || {
-            if flag.swap(true, Ordering::SeqCst) {
+            if flag.swap(true, Ordering::SeqCst) || EXIT_ON_FIRST_STOP.load(Ordering::SeqCst) {
+                // The outputs not yet complete go, and no new one starts, before the exit.
+                let _closed = ecpf_cli::atomic::remove_staged();
+                eprintln!("\nstopped; the outputs not yet complete were removed");
                 std::process::exit(130);
             }
-            eprintln!("\nstopping after this frame; the outputs keep the frames done (Ctrl-C again to quit now)");
+            eprintln!("\nstopping; the outputs keep the frames done (Ctrl-C again to quit now)");
         });
         if let Err(e) = result {
             eprintln!("warning: Ctrl-C will not finish the outputs cleanly: {e}");
         }
         flag
     })
+}
+
+/// Ctrl-C stops the work at once, leaving nothing half-written (see [`stop_flag`]).
+fn exit_on_interrupt() {
+    EXIT_ON_FIRST_STOP.store(true, Ordering::SeqCst);
+    let _ = stop_flag();
 }
 
 /// The take, its tracker settings and exemplars: what `run` and `compare` share.
@@ -534,13 +552,54 @@ impl Setup {
     }
 }
 
-fn load_exemplars(path: Option<&Path>) -> anyhow::Result<Arc<ExemplarSet>> {
+fn load_exemplars(path: Option<&Path>, quiet: bool) -> anyhow::Result<Arc<ExemplarSet>> {
     match path {
         Some(path) => Ok(Arc::new(
             ecpf_cli::exemplars::load_exemplar_set(path).map_err(bad)?,
         )),
-        None => Ok(Arc::new(ecpf_cli::exemplars::default_exemplar_set()?)),
+        None => {
+            let reporter = WorkProgress::new(stop_flag(), quiet);
+            if !quiet {
+                announce_default_set();
+            }
+            let (set, status) = ecpf_cli::exemplars::default_exemplar_set(&reporter)?;
+            reporter.done();
+            if !quiet && let ecpf_cli::exemplars::CacheStatus::BuiltUncached(why) = &status {
+                eprintln!("note: the exemplar set was built but not cached ({why})");
+            }
+            Ok(Arc::new(set))
+        }
     }
+}
+
+/// Says on stderr, before the default set loads, whether it is built now (first use) and
+/// where it is cached.
+fn announce_default_set() {
+    let params = ecpf_cli::exemplars::BuildParams::default();
+    let cached = ecpf_cli::exemplars::default_cache_dir().and_then(|dir| {
+        let name = ecpf_cli::exemplars::cache_file_name(&params).ok()?;
+        Some(dir.join(name))
+    });
+    match cached {
+        Some(path) if path.is_file() => {}
+        Some(path) => eprintln!(
+            "building the default exemplar set (first use; it is cached for later runs in {})",
+            path.display()
+        ),
+        None => eprintln!(
+            "building the default exemplar set (no cache folder: set ECPF_CACHE_DIR to keep it)"
+        ),
+    }
+}
+
+/// Whether `e` is the library's [`SequenceError::Interrupted`] (a stop request, Ctrl-C).
+fn is_interrupted(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<SequenceError>(),
+            Some(SequenceError::Interrupted)
+        )
+    })
 }
 
 /// Output errors: an output that exists, or a bad output path, is the user's input; a failure
@@ -565,62 +624,239 @@ fn output_error(e: SequenceError) -> anyhow::Error {
     }
 }
 
-/// Shows frame, fps and the running error on a terminal.
-struct Progress {
-    bar: indicatif::ProgressBar,
+/// How often plain progress lines are printed when stderr is not a terminal, s.
+const PROGRESS_LINE_EVERY_S: f64 = 5.0;
+
+/// The run's progress on stderr: a bar with frame, fps and the running error on a terminal;
+/// otherwise a line after the first frame and then every [`PROGRESS_LINE_EVERY_S`].
+struct RunProgress {
+    bar: Option<indicatif::ProgressBar>,
+    total: usize,
+    done: usize,
     start: std::time::Instant,
+    last_line: Option<std::time::Instant>,
     error_sum: f64,
     error_count: usize,
 }
 
-impl Progress {
-    fn new(frames: usize) -> Self {
-        let bar = indicatif::ProgressBar::new(frames as u64);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:32} {pos}/{len} frames  {msg}  [{elapsed_precise}, {eta} left]",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
+impl RunProgress {
+    fn new(frames: usize, terminal: bool) -> Self {
+        let bar = terminal.then(|| {
+            let bar = indicatif::ProgressBar::new(frames as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:32} {pos}/{len} frames  {msg}  [{elapsed_precise}, {eta} left]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar
+        });
+        if bar.is_none() {
+            eprintln!("tracking {frames} frames");
+        }
         Self {
             bar,
+            total: frames,
+            done: 0,
             start: std::time::Instant::now(),
+            last_line: None,
             error_sum: 0.0,
             error_count: 0,
         }
     }
 }
 
-impl FrameSink for Progress {
+impl FrameSink for RunProgress {
     fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
         if let Some(e) = record.error.and_then(|e| e.error_mm) {
             self.error_sum += e;
             self.error_count += 1;
         }
-        let done = self.bar.position() + 1;
-        let fps = done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        self.done += 1;
+        let fps = self.done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
         let error = if self.error_count > 0 {
             format!(
-                "mean error {:.0} mm",
+                ", mean error {:.0} mm",
                 self.error_sum / self.error_count as f64
             )
         } else {
             String::new()
         };
-        self.bar
-            .set_message(format!("frame {}  {fps:.1} fps  {error}", record.number));
-        self.bar.inc(1);
+        match &self.bar {
+            Some(bar) => {
+                bar.set_message(format!("frame {}  {fps:.1} fps{error}", record.number));
+                bar.inc(1);
+            }
+            None => {
+                let due = self
+                    .last_line
+                    .is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_LINE_EVERY_S);
+                if due {
+                    let left_s = (self.total - self.done) as f64 / fps.max(1e-9);
+                    eprintln!(
+                        "frame {} ({} of {}), {fps:.1} frames/s{error}, about {left_s:.0} s left",
+                        record.number, self.done, self.total
+                    );
+                    self.last_line = Some(std::time::Instant::now());
+                }
+            }
+        }
         Ok(())
     }
 
     fn finish(&mut self, _summary: &RunSummary) -> ecpf_cli::Result<()> {
-        self.bar.finish_and_clear();
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
         Ok(())
     }
 }
 
+/// Long library work (building the exemplar set) on stderr: a bar per stage on a terminal,
+/// otherwise a line when a stage starts and every [`PROGRESS_LINE_EVERY_S`] with the share
+/// done and about how long is left. Stops the work when Ctrl-C sets `stop`.
+struct WorkProgress {
+    stop: &'static AtomicBool,
+    quiet: bool,
+    state: std::sync::Mutex<WorkState>,
+}
+
+struct WorkState {
+    bar: Option<indicatif::ProgressBar>,
+    what: String,
+    total: usize,
+    done: usize,
+    started: std::time::Instant,
+    last_line: std::time::Instant,
+}
+
+impl WorkProgress {
+    fn new(stop: &'static AtomicBool, quiet: bool) -> Self {
+        let now = std::time::Instant::now();
+        Self {
+            stop,
+            quiet,
+            state: std::sync::Mutex::new(WorkState {
+                bar: None,
+                what: String::new(),
+                total: 0,
+                done: 0,
+                started: now,
+                last_line: now,
+            }),
+        }
+    }
+
+    fn state(&self) -> std::sync::MutexGuard<'_, WorkState> {
+        self.state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Clears the last bar.
+    fn done(&self) {
+        if let Some(bar) = self.state().bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+impl ecpf_cli::progress::Progress for WorkProgress {
+    fn stage(&self, what: &str, total: usize) {
+        if self.quiet {
+            return;
+        }
+        let mut st = self.state();
+        if let Some(bar) = st.bar.take() {
+            bar.finish_and_clear();
+        }
+        let now = std::time::Instant::now();
+        st.what = what.to_string();
+        st.total = total;
+        st.done = 0;
+        st.started = now;
+        st.last_line = now;
+        if std::io::stderr().is_terminal() {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{msg} {bar:32} {percent:>3} %  [{elapsed_precise}, {eta} left]",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_message(what.to_string());
+            st.bar = Some(bar);
+        } else {
+            eprintln!("  {what}");
+        }
+    }
+
+    fn advance(&self, steps: usize) {
+        if self.quiet {
+            return;
+        }
+        let mut st = self.state();
+        st.done += steps;
+        if let Some(bar) = &st.bar {
+            bar.inc(steps as u64);
+            return;
+        }
+        if st.last_line.elapsed().as_secs_f64() >= PROGRESS_LINE_EVERY_S && st.total > 0 {
+            let share = st.done as f64 / st.total as f64;
+            let elapsed = st.started.elapsed().as_secs_f64();
+            let left = if share > 0.0 {
+                format!(", about {:.0} s left", elapsed * (1.0 - share) / share)
+            } else {
+                String::new()
+            };
+            eprintln!(
+                "  {}: {:.0} % ({elapsed:.0} s{left})",
+                st.what,
+                100.0 * share.min(1.0)
+            );
+            st.last_line = std::time::Instant::now();
+        }
+    }
+
+    fn cancelled(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+}
+
+/// The inputs of a run or comparison that no output may touch, by their flags.
+fn take_inputs(take: &TakeArgs) -> Vec<(&'static str, PathBuf)> {
+    let mut inputs: Vec<(&'static str, PathBuf)> = Vec::new();
+    if let Some(dir) = &take.input {
+        inputs.push(("--input", dir.clone()));
+    }
+    if let Some(file) = &take.exemplars {
+        inputs.push(("--exemplars", file.clone()));
+        inputs.push(("--exemplars", ecpf_cli::exemplars::sidecar_path(file)));
+    }
+    if let Some(file) = &take.config {
+        inputs.push(("--config", file.clone()));
+    }
+    inputs
+}
+
+/// Refuses an output (with its flag) that is, contains or lies inside one of `inputs`.
+fn check_apart(output: (&str, &Path), inputs: &[(&'static str, PathBuf)]) -> anyhow::Result<()> {
+    let inputs: Vec<(&str, &Path)> = inputs.iter().map(|(n, p)| (*n, p.as_path())).collect();
+    ecpf_cli::atomic::check_apart(output, &inputs).map_err(output_error)
+}
+
 /// Checks before the run that every output can be written, so a bad path fails at once.
 fn check_outputs(args: &RunArgs) -> anyhow::Result<()> {
+    let inputs = take_inputs(&args.take);
+    for (flag, path) in [
+        ("--out", &args.out),
+        ("--mcap", &args.mcap),
+        ("--rrd", &args.rrd),
+    ] {
+        if let Some(path) = path {
+            check_apart((flag, path), &inputs)?;
+        }
+    }
     if let Some(dir) = &args.out {
         ecpf_cli::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
         ecpf_cli::atomic::check_writable(dir).map_err(output_error)?;
@@ -685,6 +921,8 @@ fn rerun_sink(
 }
 
 fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
+    // In place before any output exists.
+    let stop = stop_flag();
     let mut setup = Setup::open(&args.take)?;
     let mut tracker_config = setup.config.tracker.clone();
     if let Some(filter) = &args.filter {
@@ -741,12 +979,6 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
     let cameras = parse_cameras(&args.cameras, info.cameras.len())?;
     check_outputs(args)?;
     let filter = tracker_config.filter;
-    let exemplars = if setup.needs_exemplars(filter) {
-        Some(load_exemplars(args.take.exemplars.as_deref())?)
-    } else {
-        None
-    };
-    let mut tracker = setup.tracker(&tracker_config, &cameras, exemplars.as_ref())?;
     let description = RunDescription {
         filter: filter.name().to_string(),
         sequence: info.name.clone(),
@@ -761,9 +993,12 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         init: args.take.init.clone(),
         oracle: oracle.as_ref().map(ecpf_cli::run::oracle_name),
     };
+    // The outputs exist from here on; whatever stops the run (Ctrl-C included) finishes them
+    // with the frames done, none if it stops while the exemplars load.
     let mut sinks = SinkSet::new();
-    if !args.quiet && std::io::stderr().is_terminal() {
-        sinks.push(Box::new(Progress::new(frames.len())));
+    let terminal = std::io::stderr().is_terminal();
+    if !args.quiet {
+        sinks.push(Box::new(RunProgress::new(frames.len(), terminal)));
     }
     if let Some(path) = &args.mcap {
         sinks.push(Box::new(
@@ -781,7 +1016,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
                 args.force,
                 description.clone(),
                 &info,
-                tracker.model().clone(),
+                BodyModel::new(info.body).map_err(bad)?,
                 args.overlay,
             )
             .map_err(output_error)?,
@@ -789,13 +1024,30 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         None => None,
     };
     let start = std::time::Instant::now();
-    let stop = stop_flag();
+    let mut both = OutputsThenResults {
+        sinks: &mut sinks,
+        results: results.as_mut(),
+        start,
+        quiet: args.quiet,
+    };
+    let exemplars = if setup.needs_exemplars(filter) {
+        match load_exemplars(args.take.exemplars.as_deref(), args.quiet) {
+            Ok(set) => Some(set),
+            Err(e) if is_interrupted(&e) => {
+                eprintln!(
+                    "interrupted while the exemplar set was loading; the outputs hold no frame"
+                );
+                both.finish(&RunSummary::interrupted_before_start())
+                    .map_err(output_error)?;
+                return Ok(ExitCode::from(130));
+            }
+            Err(e) => return Err(e),
+        }
+    } else {
+        None
+    };
+    let mut tracker = setup.tracker(&tracker_config, &cameras, exemplars.as_ref())?;
     let summary = {
-        let mut both = OutputsThenResults {
-            sinks: &mut sinks,
-            results: results.as_mut(),
-            start,
-        };
         let options = RunOptions {
             init: setup.init,
             smoothing_sigma_s,
@@ -834,6 +1086,8 @@ struct OutputsThenResults<'a> {
     sinks: &'a mut SinkSet,
     results: Option<&'a mut ResultsWriter>,
     start: std::time::Instant,
+    /// No line on stderr.
+    quiet: bool,
 }
 
 impl FrameSink for OutputsThenResults<'_> {
@@ -846,6 +1100,9 @@ impl FrameSink for OutputsThenResults<'_> {
     }
 
     fn finish(&mut self, summary: &RunSummary) -> ecpf_cli::Result<()> {
+        if !self.quiet && (self.results.is_some() || self.sinks.len() > 1) {
+            eprintln!("writing the outputs");
+        }
         let first = self.sinks.finish(summary);
         if let Some(r) = self.results.as_mut() {
             r.set_timing(Timing::new(summary, self.start.elapsed().as_secs_f64()));
@@ -965,6 +1222,7 @@ struct Condition {
 }
 
 fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
+    let stop = stop_flag();
     let mut setup = Setup::open(&args.take)?;
     let info = setup.info.clone();
     if args.evaluations == 0 || args.layers == 0 {
@@ -1024,6 +1282,7 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
         );
     }
     if let Some(dir) = &args.out {
+        check_apart(("--out", dir), &take_inputs(&args.take))?;
         ecpf_cli::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
         ecpf_cli::atomic::check_writable(dir).map_err(output_error)?;
     }
@@ -1037,11 +1296,17 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
         runs.push((FilterKind::Apf, all));
     }
     let exemplars = if runs.iter().any(|(f, _)| setup.needs_exemplars(*f)) {
-        Some(load_exemplars(args.take.exemplars.as_deref())?)
+        match load_exemplars(args.take.exemplars.as_deref(), false) {
+            Ok(set) => Some(set),
+            Err(e) if is_interrupted(&e) => {
+                eprintln!("interrupted; nothing written");
+                return Ok(ExitCode::from(130));
+            }
+            Err(e) => return Err(e),
+        }
     } else {
         None
     };
-    let stop = stop_flag();
     let mut rows = Vec::new();
     for (filter, cameras) in &runs {
         let mut config = setup.config.tracker.clone();
@@ -1233,51 +1498,45 @@ fn write_compare(
     rows: &[CompareRow],
     table: &str,
 ) -> anyhow::Result<()> {
-    let tmp = ecpf_cli::atomic::temp_dir_for(dir).map_err(output_error)?;
-    let result = (|| -> anyhow::Result<()> {
-        ecpf_cli::atomic::write_file(&tmp.join("table.md"), table.as_bytes())?;
-        let json = serde_json::to_string_pretty(&compare_json(rows))? + "\n";
-        ecpf_cli::atomic::write_file(&tmp.join("table.json"), json.as_bytes())?;
-        let mut csv = String::from("filter,cameras,smoothing_sigma_s,condition,frame,error_mm\n");
-        for r in rows {
-            let cameras: Vec<String> = r.cameras.iter().map(|c| c.to_string()).collect();
-            let smoothing = r
-                .smoothing_sigma_s
-                .map_or_else(String::new, |s| s.to_string());
-            for (frame, error) in &r.per_frame {
-                let error = error.map_or_else(String::new, |e| e.to_string());
-                csv.push_str(&format!(
-                    "{},{},{smoothing},{},{frame},{error}\n",
-                    r.filter,
-                    cameras.join(" "),
-                    r.condition
-                ));
-            }
+    let staging = ecpf_cli::atomic::stage_dir(dir, args.force, "compare").map_err(output_error)?;
+    let tmp = staging.path();
+    ecpf_cli::atomic::write_file(&tmp.join("table.md"), table.as_bytes())?;
+    let json = serde_json::to_string_pretty(&compare_json(rows))? + "\n";
+    ecpf_cli::atomic::write_file(&tmp.join("table.json"), json.as_bytes())?;
+    let mut csv = String::from("filter,cameras,smoothing_sigma_s,condition,frame,error_mm\n");
+    for r in rows {
+        let cameras: Vec<String> = r.cameras.iter().map(|c| c.to_string()).collect();
+        let smoothing = r
+            .smoothing_sigma_s
+            .map_or_else(String::new, |s| s.to_string());
+        for (frame, error) in &r.per_frame {
+            let error = error.map_or_else(String::new, |e| e.to_string());
+            csv.push_str(&format!(
+                "{},{},{smoothing},{},{frame},{error}\n",
+                r.filter,
+                cameras.join(" "),
+                r.condition
+            ));
         }
-        ecpf_cli::atomic::write_file(&tmp.join("errors.csv"), csv.as_bytes())?;
-        for condition in ["normal", "drop", "every"] {
-            let series: Vec<Series> = rows
-                .iter()
-                .filter(|r| r.condition == condition)
-                .map(|r| Series {
-                    label: r.label.clone(),
-                    points: r.per_frame.clone(),
-                })
-                .collect();
-            let title = match condition {
-                "drop" => format!("{sequence}, frames {} dropped", args.drop),
-                "every" => format!("{sequence}, every {}th frame", args.every),
-                _ => format!("{sequence}, all frames"),
-            };
-            write_error_plot(&tmp.join(format!("error-{condition}.png")), &title, &series)?;
-        }
-        ecpf_cli::atomic::install_dir(&tmp, dir, args.force)?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
     }
-    result
+    ecpf_cli::atomic::write_file(&tmp.join("errors.csv"), csv.as_bytes())?;
+    for condition in ["normal", "drop", "every"] {
+        let series: Vec<Series> = rows
+            .iter()
+            .filter(|r| r.condition == condition)
+            .map(|r| Series {
+                label: r.label.clone(),
+                points: r.per_frame.clone(),
+            })
+            .collect();
+        let title = match condition {
+            "drop" => format!("{sequence}, frames {} dropped", args.drop),
+            "every" => format!("{sequence}, every {}th frame", args.every),
+            _ => format!("{sequence}, all frames"),
+        };
+        write_error_plot(&tmp.join(format!("error-{condition}.png")), &title, &series)?;
+    }
+    staging.commit_dir(args.force).map_err(output_error)
 }
 
 fn config_command() -> anyhow::Result<ExitCode> {
@@ -1285,9 +1544,9 @@ fn config_command() -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<()> {
+fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
     use ecpf_cli::exemplars::{
-        BuildParams, build_exemplar_set, info_text, load_exemplar_set, load_provenance,
+        BuildParams, build_exemplar_set_with, info_text, load_exemplar_set, load_provenance,
         save_exemplar_set,
     };
     match command {
@@ -1305,7 +1564,26 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<()> {
                 frames_per_motion: frames_per_motion.unwrap_or(default.frames_per_motion),
                 ..default
             };
-            let (set, provenance) = build_exemplar_set(&params).map_err(bad)?;
+            ecpf_cli::atomic::check_target_file(out, *force).map_err(output_error)?;
+            ecpf_cli::atomic::check_writable(out).map_err(output_error)?;
+            let reporter = WorkProgress::new(stop_flag(), false);
+            let started = std::time::Instant::now();
+            let (set, provenance) = match build_exemplar_set_with(&params, &reporter) {
+                Ok(built) => built,
+                Err(SequenceError::Interrupted) => {
+                    reporter.done();
+                    eprintln!("interrupted; nothing written");
+                    return Ok(ExitCode::from(130));
+                }
+                Err(e) => return Err(bad(e)),
+            };
+            reporter.done();
+            eprintln!(
+                "built {} exemplars from {} candidates in {:.1} s",
+                set.len(),
+                provenance.candidates,
+                started.elapsed().as_secs_f64()
+            );
             save_exemplar_set(&set, &provenance, out, *force).map_err(|e| match &e {
                 SequenceError::Io { source, .. }
                     if source.kind() != std::io::ErrorKind::AlreadyExists =>
@@ -1322,16 +1600,13 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<()> {
             print!("{}", info_text(&set, provenance.as_ref()));
         }
     }
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }
 
 fn edges_command(args: &EdgesArgs) -> anyhow::Result<()> {
-    if args.output.exists() && !args.force {
-        bail!(BadInput(anyhow::anyhow!(
-            "{} exists; pass --force to replace it",
-            args.output.display()
-        )));
-    }
+    ecpf_cli::atomic::check_apart(("OUTPUT", &args.output), &[("INPUT", &args.input)])
+        .map_err(output_error)?;
+    ecpf_cli::atomic::check_target_file(&args.output, args.force).map_err(output_error)?;
     let image = image::open(&args.input)
         .with_context(|| format!("{}: cannot read the image", args.input.display()))
         .map_err(bad)?
@@ -1345,11 +1620,13 @@ fn edges_command(args: &EdgesArgs) -> anyhow::Result<()> {
     };
     let mut out = image::GrayImage::new(image.width(), image.height());
     canny_into(&image, &params, &mut EdgeScratch::new(), &mut out).map_err(bad)?;
-    let tmp = args.output.with_extension("tmp.png");
-    out.save(&tmp)
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, &args.output)
-        .with_context(|| format!("{}: cannot write", args.output.display()))?;
+    let mut png = Vec::new();
+    out.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .with_context(|| format!("{}: cannot encode the PNG", args.output.display()))?;
+    let mut file =
+        ecpf_cli::atomic::AtomicFile::create(&args.output, args.force).map_err(output_error)?;
+    file.write_all(&png).map_err(output_error)?;
+    file.commit().map_err(output_error)?;
     let edge_px = out.as_raw().iter().filter(|&&v| v > 0).count();
     println!("{edge_px} edge pixels written to {}", args.output.display());
     Ok(())
@@ -1378,7 +1655,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run_command(args),
         Command::Compare(args) => compare_command(args),
         Command::Config => config_command(),
-        Command::Exemplars(command) => exemplars_command(command).map(|()| ExitCode::SUCCESS),
+        Command::Exemplars(command) => exemplars_command(command),
         Command::Synth(args) => synth_command(args).map(|()| ExitCode::SUCCESS),
         Command::Edges(args) => edges_command(args).map(|()| ExitCode::SUCCESS),
     };

@@ -140,8 +140,9 @@ fn joints_json(joints: &Joints, std_mm: Option<&[f64; 15]>) -> serde_json::Value
 /// The MCAP sink.
 pub struct McapWriter {
     dest: PathBuf,
-    temp: PathBuf,
     writer: Option<mcap::Writer<BufWriter<File>>>,
+    /// The staging folder of the file being written ([`crate::atomic`]); dropped, it is removed.
+    staging: Option<crate::atomic::Staging>,
     estimate: u16,
     truth: u16,
     error: u16,
@@ -173,11 +174,15 @@ impl McapWriter {
         cameras: &[usize],
     ) -> Result<Self> {
         crate::atomic::check_target_file(dest, force)?;
-        let temp = crate::atomic::sibling(dest, "tmp")?;
-        let file = File::create(&temp).map_err(|source| SequenceError::Io {
-            path: dest.to_path_buf(),
-            source,
-        })?;
+        let staging = crate::atomic::Staging::beside(dest)?;
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(staging.file_path())
+            .map_err(|source| SequenceError::Io {
+                path: dest.to_path_buf(),
+                source,
+            })?;
         let err = |e: mcap::McapError| mcap_error(dest, e);
         let mut writer = mcap::WriteOptions::new()
             .compression(None)
@@ -218,8 +223,8 @@ impl McapWriter {
         }
         Ok(Self {
             dest: dest.to_path_buf(),
-            temp,
             writer: Some(writer),
+            staging: Some(staging),
             estimate,
             truth,
             error,
@@ -337,22 +342,13 @@ impl FrameSink for McapWriter {
                 .map_err(|e| mcap_error(&dest, e.into_error()))?;
             file.sync_all().map_err(|e| mcap_error(&dest, e))?;
             drop(file);
-            std::fs::rename(&self.temp, &dest).map_err(|source| SequenceError::Io {
-                path: dest.clone(),
-                source,
-            })
+            match self.staging.take() {
+                Some(staging) => staging.commit_file(),
+                None => Ok(()),
+            }
         })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&self.temp);
-        }
+        // On an error the staging folder goes with the half-written file.
+        self.staging = None;
         result
-    }
-}
-
-impl Drop for McapWriter {
-    fn drop(&mut self) {
-        if self.writer.take().is_some() {
-            let _ = std::fs::remove_file(&self.temp);
-        }
     }
 }

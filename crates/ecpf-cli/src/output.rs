@@ -25,7 +25,7 @@ use ecpf_core::{BodyModel, BodyState, Camera, DOF_NAMES, JOINT_COUNT, Joint, Pt2
 use image::{GrayImage, Rgb, RgbImage};
 use serde::Serialize;
 
-use crate::atomic::{AtomicFile, check_target_dir, install_dir, temp_dir_for};
+use crate::atomic::{AtomicFile, Staging, stage_dir};
 use crate::bvh_writer::{bvh_hierarchy, bvh_motion_header, bvh_motion_line};
 use crate::error::{Result, SequenceError};
 use crate::metrics::ErrorSummary;
@@ -282,7 +282,10 @@ const BVH_FRAMES_FILE: &str = ".motion-frames.txt";
 /// into place.
 pub struct ResultsWriter {
     dest: PathBuf,
+    /// The staging folder's path (see [`crate::atomic`]).
     tmp: PathBuf,
+    /// The staging folder, until it is moved into place; dropped, it is removed.
+    staging: Option<Staging>,
     force: bool,
     description: RunDescription,
     model: BodyModel,
@@ -308,8 +311,8 @@ impl ResultsWriter {
         model: BodyModel,
         overlay: bool,
     ) -> Result<Self> {
-        check_target_dir(dest, force)?;
-        let tmp = temp_dir_for(dest)?;
+        let staging = stage_dir(dest, force, "run")?;
+        let tmp = staging.path().to_path_buf();
         let open = |name: &str| AtomicFile::create(&tmp.join(name), true);
         let (joints, pose) = start_joints_and_pose(&tmp)?;
         let mut errors = open("errors.csv")?;
@@ -339,6 +342,7 @@ impl ResultsWriter {
         Ok(Self {
             dest: dest.to_path_buf(),
             tmp,
+            staging: Some(staging),
             force,
             description,
             model,
@@ -491,7 +495,10 @@ impl ResultsWriter {
                 &series,
             )?;
         }
-        install_dir(&self.tmp, &self.dest, self.force)
+        match self.staging.take() {
+            Some(staging) => staging.commit_dir(self.force),
+            None => Ok(()),
+        }
     }
 }
 
@@ -573,18 +580,11 @@ impl FrameSink for ResultsWriter {
         self.finished = true;
         let result = self.finish_inner(summary);
         if result.is_err() {
-            let _ = std::fs::remove_dir_all(&self.tmp);
+            // Nothing half-written is left: the staging folder goes with everything in it.
+            self.files = None;
+            self.staging = None;
         }
         result
-    }
-}
-
-impl Drop for ResultsWriter {
-    fn drop(&mut self) {
-        // A writer dropped before it finished leaves nothing behind.
-        if !self.finished {
-            let _ = std::fs::remove_dir_all(&self.tmp);
-        }
     }
 }
 

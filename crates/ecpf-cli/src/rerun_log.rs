@@ -46,7 +46,8 @@ const CLASS_SMOOTHED: u16 = 2;
 /// The Rerun sink.
 pub struct RerunLogger {
     stream: Option<RecordingStream>,
-    file: Option<(PathBuf, PathBuf)>,
+    /// The staging folder of a file recording ([`crate::atomic`]); dropped, it is removed.
+    file: Option<crate::atomic::Staging>,
     cameras: Vec<(usize, Camera, String)>,
     model: ecpf_core::BodyModel,
     jpeg: Vec<u8>,
@@ -83,11 +84,11 @@ impl RerunLogger {
         let (stream, file) = match target {
             RerunTarget::File(dest) => {
                 crate::atomic::check_target_file(dest, force)?;
-                let temp = crate::atomic::sibling(dest, "tmp")?;
+                let staging = crate::atomic::Staging::beside(dest)?;
                 let stream = builder
-                    .save(&temp)
+                    .save(staging.file_path())
                     .map_err(|e| rerun_error(&dest.display().to_string(), e))?;
-                (stream, Some((temp, dest.clone())))
+                (stream, Some(staging))
             }
             RerunTarget::Spawn => (
                 builder.spawn().map_err(|e| rerun_error("--spawn", e))?,
@@ -290,23 +291,17 @@ impl FrameSink for RerunLogger {
             .flush_blocking()
             .map_err(|e| rerun_error("recording", e))?;
         drop(stream);
-        if let Some((temp, dest)) = self.file.take() {
-            std::fs::rename(&temp, &dest).map_err(|source| SequenceError::Io {
-                path: dest.clone(),
-                source,
-            })?;
+        match self.file.take() {
+            Some(staging) => staging.commit_file(),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
 impl Drop for RerunLogger {
     fn drop(&mut self) {
-        if let Some(stream) = self.stream.take() {
-            drop(stream);
-            if let Some((temp, _)) = self.file.take() {
-                let _ = std::fs::remove_file(&temp);
-            }
-        }
+        // The stream closes its file before the staging folder is removed.
+        drop(self.stream.take());
+        drop(self.file.take());
     }
 }

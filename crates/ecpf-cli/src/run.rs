@@ -193,6 +193,16 @@ pub struct RunSummary {
     pub smoothed: Option<SmoothedRun>,
 }
 
+impl RunSummary {
+    /// The summary of a run stopped before its first frame (Ctrl-C while it was starting):
+    /// no frame, interrupted.
+    pub fn interrupted_before_start() -> Self {
+        let mut state = RunState::new(0);
+        state.interrupted = true;
+        state.summary()
+    }
+}
+
 /// The estimated trajectory after offline, zero-phase smoothing
 /// ([`ecpf_core::smooth_trajectory`]). Each stretch between re-initialisations is smoothed on
 /// its own, on the frames' timestamps, so dropped frames weigh by their distance in time.

@@ -46,7 +46,7 @@ use ecpf_core::{
 use image::{DynamicImage, GrayImage, ImageBuffer, ImageFormat, ImageReader, Pixel, Primitive};
 use serde::{Deserialize, Serialize};
 
-use crate::atomic::{check_target_dir, install_dir, temp_dir_for};
+use crate::atomic::stage_dir;
 use crate::error::{Result, SequenceError};
 use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View};
 
@@ -883,7 +883,8 @@ fn byte_offset(text: &str, line: usize, column: usize) -> usize {
 }
 
 /// The field path (`cameras[1].fx`) of the innermost JSON value or key at byte `offset`;
-/// empty at the top level. Tolerates malformed JSON (it stops where the text does).
+/// empty at the top level. Tolerates malformed JSON (it stops where the text does) and
+/// stops descending at [`MAX_PATH_DEPTH`], so no nesting can exhaust the stack.
 fn json_path_at(text: &str, offset: usize) -> String {
     let mut scan = PathScan {
         bytes: text.as_bytes(),
@@ -893,8 +894,24 @@ fn json_path_at(text: &str, offset: usize) -> String {
         best: None,
     };
     scan.value("", 0);
-    scan.best.map(|(_, p)| p).unwrap_or_default()
+    let path = scan.best.map(|(_, p)| p).unwrap_or_default();
+    shortened(&path, 60)
 }
+
+/// `text` cut to about `max` characters by leaving out its middle (`cameras[0][0]…[0][0]`).
+fn shortened(text: &str, max: usize) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    if chars.len() <= max {
+        return text.to_string();
+    }
+    let head: String = chars[..max / 2].iter().collect();
+    let tail: String = chars[chars.len() - max / 2..].iter().collect();
+    format!("{head}…{tail}")
+}
+
+/// Nesting depth below which [`json_path_at`] reports paths: serde_json refuses deeper JSON
+/// (its recursion limit is 128), so no manifest it accepts is deeper.
+const MAX_PATH_DEPTH: usize = 128;
 
 struct PathScan<'a> {
     bytes: &'a [u8],
@@ -924,6 +941,9 @@ impl PathScan<'_> {
 
     fn value(&mut self, path: &str, depth: usize) -> bool {
         self.ws();
+        if depth > MAX_PATH_DEPTH {
+            return false;
+        }
         let start = self.pos;
         let ok = match self.peek() {
             Some(b'{') => self.object(path, depth),
@@ -1463,9 +1483,10 @@ pub struct WriteOptions {
 /// masks, `ground_truth.csv` (shortest round-trip floats, so values read back bit-identical)
 /// and a pretty `sequence.json` with the cameras' exact calibration and the body.
 ///
-/// Everything is written into a sibling folder `DIR.tmp-<pid>` that is renamed into place only
-/// when complete, and removed on error. A non-empty existing `dir` is refused unless
-/// `options.force`; then it is replaced only after the new folder is complete.
+/// Everything is written into a staging folder beside `dir` ([`crate::atomic`]) that is renamed
+/// into place only when complete, and removed on error. The folder carries ecpf's output marker.
+/// An existing `dir` is refused unless it is empty, or `options.force` is set and ecpf wrote it;
+/// it is replaced only after the new folder is complete.
 pub fn write_sequence(
     source: &mut dyn FrameSource,
     frames: &[i64],
@@ -1474,17 +1495,9 @@ pub fn write_sequence(
 ) -> Result<()> {
     let info = source.info().clone();
     check_selection(&info, frames)?;
-    check_target_dir(dir, options.force)?;
-    let tmp = temp_dir_for(dir)?;
-    if let Err(e) = write_into(source, &info, frames, &tmp) {
-        let _ = fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    if let Err(e) = install_dir(&tmp, dir, options.force) {
-        let _ = fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    Ok(())
+    let staging = stage_dir(dir, options.force, "synth")?;
+    write_into(source, &info, frames, staging.path())?;
+    staging.commit_dir(options.force)
 }
 
 fn check_selection(info: &SequenceInfo, frames: &[i64]) -> Result<()> {
