@@ -27,7 +27,7 @@ fn frames(
     (width, height): (u32, u32),
     count: usize,
 ) -> (Camera, Vec<(GrayImage, GrayImage)>) {
-    let take = ecpf_cli::synth::builtin("walk", 1).unwrap();
+    let take = ecpf::synth::builtin("walk", 1).unwrap();
     let f = 580.0 * Real::from(width) / 640.0;
     let k = Intrinsics {
         fx: f,
@@ -96,7 +96,7 @@ fn exemplar_set(base: &ExemplarSet, count: usize) -> ExemplarSet {
 }
 
 fn bench_exemplar_estimate(c: &mut Criterion) {
-    let base = ecpf_cli::exemplars::default_exemplar_set(&ecpf_cli::progress::Silent)
+    let base = ecpf::exemplars::default_exemplar_set(&ecpf::progress::Silent)
         .unwrap()
         .0;
     let model = BodyModel::default();
@@ -153,7 +153,7 @@ fn bench_exemplar_estimate(c: &mut Criterion) {
 }
 
 fn bench_ecpf_step(c: &mut Criterion) {
-    let base = ecpf_cli::exemplars::default_exemplar_set(&ecpf_cli::progress::Silent)
+    let base = ecpf::exemplars::default_exemplar_set(&ecpf::progress::Silent)
         .unwrap()
         .0;
     let model = BodyModel::default();

@@ -13,13 +13,11 @@
 
 use std::path::Path;
 
-use ecpf_cli::bvh::{
+use ecpf::bvh::{
     Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_import, bvh_states, frame_step_for,
 };
+use ecpf::sequence::{Manifest, decode_frame, decode_mask, parse_ground_truth_csv, probe_image};
 use ecpf_cli::config::ConfigFile;
-use ecpf_cli::sequence::{
-    Manifest, decode_frame, decode_mask, parse_ground_truth_csv, probe_image,
-};
 use ecpf_core::BodyModel;
 use ecpf_vision::ExemplarSet;
 use image::DynamicImage;

@@ -137,10 +137,10 @@ fn channel_count(bvh: &str) -> usize {
         .sum()
 }
 
-/// The bytes of a small, valid exemplar file (the set of `crate::exemplars::small_params`).
+/// The bytes of a small, valid exemplar file (the set of `crate::small_exemplar_params`).
 fn exemplar_bytes() -> &'static [u8] {
     static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
-    BYTES.get_or_init(|| crate::exemplars::small_set().0.to_bytes())
+    BYTES.get_or_init(|| crate::small_exemplar_set().0.to_bytes())
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -44,8 +44,8 @@ fn every_filter_gives_the_same_bytes_on_any_thread_count() {
     let scratch = Scratch::new("determinism-threads");
     let dir = scratch.path();
     let set = dir.join("small.ecpfx");
-    let (exemplars, provenance) = crate::exemplars::small_set();
-    ecpf_cli::exemplars::save_exemplar_set(exemplars, provenance, &set, false).unwrap();
+    let (exemplars, provenance) = crate::small_exemplar_set();
+    ecpf::exemplars::save_exemplar_set(exemplars, provenance, &set, false).unwrap();
     let take = dir.join("take");
     run_ok(
         dir,

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-use ecpf_cli::bvh::Bvh;
+use ecpf::bvh::Bvh;
 use ecpf_cli::config::ConfigFile;
 use ecpf_core::{Joint, Pt3};
 
@@ -350,7 +350,7 @@ fn smoothing_writes_its_own_folder_and_leaves_the_filter_as_it_is() {
 fn ecpf_reports_the_exemplar_estimates_error_and_its_distance_error() {
     let scratch = crate::Scratch::new("exemplar-columns");
     let exemplars = scratch.path().join("small.ecpfx");
-    std::fs::write(&exemplars, crate::exemplars::small_set().0.to_bytes()).unwrap();
+    std::fs::write(&exemplars, crate::small_exemplar_set().0.to_bytes()).unwrap();
     // Eight frames of EC-PF with the small set into `scratch/name`, with `extra` flags.
     let run_into = |name: &str, extra: &[&str]| {
         let out = scratch.path().join(name);

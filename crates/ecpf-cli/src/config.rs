@@ -12,7 +12,7 @@ use std::path::Path;
 use ecpf_vision::{MatchParams, TrackerConfig, VisionError};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SequenceError};
+use ecpf::{Error, Result};
 
 /// The whole tuning file.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -66,7 +66,7 @@ impl ConfigFile {
                 }
                 None => "TOML".to_string(),
             };
-            SequenceError::Invalid {
+            Error::Invalid {
                 path: path.to_path_buf(),
                 location,
                 message: e.message().trim().to_string(),
@@ -81,7 +81,7 @@ impl ConfigFile {
                 .try_into::<ConfigFile>()
                 .map_err(|e| e.message().to_string())
         })();
-        let config = merged.map_err(|message| SequenceError::Invalid {
+        let config = merged.map_err(|message| Error::Invalid {
             path: path.to_path_buf(),
             location: "TOML".to_string(),
             message: message.trim().to_string(),
@@ -92,7 +92,7 @@ impl ConfigFile {
 
     /// Reads and checks the file `path`.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| SequenceError::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -109,7 +109,7 @@ impl ConfigFile {
                 }
                 _ => "value".to_string(),
             };
-            SequenceError::Invalid {
+            Error::Invalid {
                 path: path.to_path_buf(),
                 location,
                 message: e.to_string(),
@@ -117,7 +117,7 @@ impl ConfigFile {
         };
         self.tracker.validate().map_err(invalid)?;
         let m = &self.matching;
-        let bad = |name: &str, value: String, expected: &str| SequenceError::Invalid {
+        let bad = |name: &str, value: String, expected: &str| Error::Invalid {
             path: path.to_path_buf(),
             location: format!("matching.{name}"),
             message: format!("{value}: expected {expected}"),

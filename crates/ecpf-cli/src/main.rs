@@ -10,21 +10,19 @@ use std::sync::{Arc, OnceLock};
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
-use ecpf_cli::bvh::{
-    Axis, Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_states, frame_step_for,
+use ecpf::bvh::{Axis, Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_states, frame_step_for};
+use ecpf::frames::{FrameSelection, parse_range};
+use ecpf::run::{
+    FrameRecord, FrameSink, InitMode, NullSink, RunOptions, RunSummary, SinkSet, run_tracker,
 };
+use ecpf::sequence::{WriteOptions, write_sequence};
+use ecpf::{Error, FrameSource, synth};
 use ecpf_cli::config::ConfigFile;
-use ecpf_cli::frames::{FrameSelection, parse_range};
 use ecpf_cli::mcap_log::McapWriter;
 use ecpf_cli::output::{
     ErrorFigures, ResultsWriter, RunDescription, RunReport, Timing, report_json,
 };
 use ecpf_cli::plot::{Series, write_error_plot};
-use ecpf_cli::run::{
-    FrameRecord, FrameSink, InitMode, NullSink, RunOptions, RunSummary, SinkSet, run_tracker,
-};
-use ecpf_cli::sequence::{WriteOptions, write_sequence};
-use ecpf_cli::{FrameSource, SequenceError, synth};
 use ecpf_core::BodyModel;
 use ecpf_vision::{
     CannyParams, EdgeScratch, ExemplarMatcher, ExemplarSet, FilterKind, Tracker, TrackerConfig,
@@ -75,7 +73,7 @@ struct SelectionArgs {
 }
 
 impl SelectionArgs {
-    fn selection(&self) -> Result<FrameSelection, SequenceError> {
+    fn selection(&self) -> Result<FrameSelection, Error> {
         Ok(FrameSelection {
             frames: self
                 .frames
@@ -410,7 +408,7 @@ fn synth_command(args: &SynthArgs) -> anyhow::Result<()> {
     .map_err(|e| match &e {
         // A failure to write (disk full, permissions) is not the input's fault; an output
         // folder that already exists is.
-        SequenceError::Io { source, .. } if source.kind() != std::io::ErrorKind::AlreadyExists => {
+        Error::Io { source, .. } if source.kind() != std::io::ErrorKind::AlreadyExists => {
             anyhow::Error::new(e)
         }
         _ => bad(e),
@@ -465,7 +463,7 @@ fn stop_flag() -> &'static AtomicBool {
         let result = ctrlc::set_handler(move || {
             if flag.swap(true, Ordering::SeqCst) || EXIT_ON_FIRST_STOP.load(Ordering::SeqCst) {
                 // The outputs not yet complete go, and no new one starts, before the exit.
-                let _closed = ecpf_cli::atomic::remove_staged();
+                let _closed = ecpf::atomic::remove_staged();
                 eprintln!("\nstopped; the outputs not yet complete were removed");
                 std::process::exit(130);
             }
@@ -487,7 +485,7 @@ fn exit_on_interrupt() {
 /// The take, its tracker settings and exemplars: what `run` and `compare` share.
 struct Setup {
     source: Box<dyn FrameSource>,
-    info: ecpf_cli::SequenceInfo,
+    info: ecpf::SequenceInfo,
     config: ConfigFile,
     init: InitMode,
 }
@@ -508,7 +506,7 @@ impl Setup {
             config.tracker.particles.seed = seed;
         }
         let source: Box<dyn FrameSource> = match &take.input {
-            Some(dir) => Box::new(ecpf_cli::sequence::Sequence::open(dir).map_err(bad)?),
+            Some(dir) => Box::new(ecpf::sequence::Sequence::open(dir).map_err(bad)?),
             None => Box::new(synth::builtin(&take.seq, take.take_seed).map_err(bad)?),
         };
         let info = source.info().clone();
@@ -555,16 +553,16 @@ impl Setup {
 fn load_exemplars(path: Option<&Path>, quiet: bool) -> anyhow::Result<Arc<ExemplarSet>> {
     match path {
         Some(path) => Ok(Arc::new(
-            ecpf_cli::exemplars::load_exemplar_set(path).map_err(bad)?,
+            ecpf::exemplars::load_exemplar_set(path).map_err(bad)?,
         )),
         None => {
             let reporter = WorkProgress::new(stop_flag(), quiet);
             if !quiet {
                 announce_default_set();
             }
-            let (set, status) = ecpf_cli::exemplars::default_exemplar_set(&reporter)?;
+            let (set, status) = ecpf::exemplars::default_exemplar_set(&reporter)?;
             reporter.done();
-            if !quiet && let ecpf_cli::exemplars::CacheStatus::BuiltUncached(why) = &status {
+            if !quiet && let ecpf::exemplars::CacheStatus::BuiltUncached(why) = &status {
                 eprintln!("note: the exemplar set was built but not cached ({why})");
             }
             Ok(Arc::new(set))
@@ -575,9 +573,9 @@ fn load_exemplars(path: Option<&Path>, quiet: bool) -> anyhow::Result<Arc<Exempl
 /// Says on stderr, before the default set loads, whether it is built now (first use) and
 /// where it is cached.
 fn announce_default_set() {
-    let params = ecpf_cli::exemplars::BuildParams::default();
-    let cached = ecpf_cli::exemplars::default_cache_dir().and_then(|dir| {
-        let name = ecpf_cli::exemplars::cache_file_name(&params).ok()?;
+    let params = ecpf::exemplars::BuildParams::default();
+    let cached = ecpf::exemplars::default_cache_dir().and_then(|dir| {
+        let name = ecpf::exemplars::cache_file_name(&params).ok()?;
         Some(dir.join(name))
     });
     match cached {
@@ -592,21 +590,17 @@ fn announce_default_set() {
     }
 }
 
-/// Whether `e` is the library's [`SequenceError::Interrupted`] (a stop request, Ctrl-C).
+/// Whether `e` is the library's [`Error::Interrupted`] (a stop request, Ctrl-C).
 fn is_interrupted(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| {
-        matches!(
-            c.downcast_ref::<SequenceError>(),
-            Some(SequenceError::Interrupted)
-        )
-    })
+    e.chain()
+        .any(|c| matches!(c.downcast_ref::<Error>(), Some(Error::Interrupted)))
 }
 
 /// Output errors: an output that exists, or a bad output path, is the user's input; a failure
 /// to write (disk full) is not.
-fn output_error(e: SequenceError) -> anyhow::Error {
+fn output_error(e: Error) -> anyhow::Error {
     match &e {
-        SequenceError::Io { source, .. }
+        Error::Io { source, .. }
             if !matches!(
                 source.kind(),
                 std::io::ErrorKind::AlreadyExists
@@ -667,7 +661,7 @@ impl RunProgress {
 }
 
 impl FrameSink for RunProgress {
-    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
         if let Some(e) = record.error.and_then(|e| e.error_mm) {
             self.error_sum += e;
             self.error_count += 1;
@@ -704,7 +698,7 @@ impl FrameSink for RunProgress {
         Ok(())
     }
 
-    fn finish(&mut self, _summary: &RunSummary) -> ecpf_cli::Result<()> {
+    fn finish(&mut self, _summary: &RunSummary) -> ecpf::Result<()> {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
@@ -761,7 +755,7 @@ impl WorkProgress {
     }
 }
 
-impl ecpf_cli::progress::Progress for WorkProgress {
+impl ecpf::progress::Progress for WorkProgress {
     fn stage(&self, what: &str, total: usize) {
         if self.quiet {
             return;
@@ -831,7 +825,7 @@ fn take_inputs(take: &TakeArgs) -> Vec<(&'static str, PathBuf)> {
     }
     if let Some(file) = &take.exemplars {
         inputs.push(("--exemplars", file.clone()));
-        inputs.push(("--exemplars", ecpf_cli::exemplars::sidecar_path(file)));
+        inputs.push(("--exemplars", ecpf::exemplars::sidecar_path(file)));
     }
     if let Some(file) = &take.config {
         inputs.push(("--config", file.clone()));
@@ -842,7 +836,7 @@ fn take_inputs(take: &TakeArgs) -> Vec<(&'static str, PathBuf)> {
 /// Refuses an output (with its flag) that is, contains or lies inside one of `inputs`.
 fn check_apart(output: (&str, &Path), inputs: &[(&'static str, PathBuf)]) -> anyhow::Result<()> {
     let inputs: Vec<(&str, &Path)> = inputs.iter().map(|(n, p)| (*n, p.as_path())).collect();
-    ecpf_cli::atomic::check_apart(output, &inputs).map_err(output_error)
+    ecpf::atomic::check_apart(output, &inputs).map_err(output_error)
 }
 
 /// Checks before the run that every output can be written, so a bad path fails at once.
@@ -858,12 +852,12 @@ fn check_outputs(args: &RunArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(dir) = &args.out {
-        ecpf_cli::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
-        ecpf_cli::atomic::check_writable(dir).map_err(output_error)?;
+        ecpf::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
+        ecpf::atomic::check_writable(dir).map_err(output_error)?;
     }
     for file in [&args.mcap, &args.rrd].into_iter().flatten() {
-        ecpf_cli::atomic::check_target_file(file, args.force).map_err(output_error)?;
-        ecpf_cli::atomic::check_writable(file).map_err(output_error)?;
+        ecpf::atomic::check_target_file(file, args.force).map_err(output_error)?;
+        ecpf::atomic::check_writable(file).map_err(output_error)?;
     }
     let paths: Vec<&PathBuf> = [&args.out, &args.mcap, &args.rrd]
         .into_iter()
@@ -883,7 +877,7 @@ fn check_outputs(args: &RunArgs) -> anyhow::Result<()> {
 #[cfg(feature = "rerun")]
 fn rerun_sink(
     args: &RunArgs,
-    info: &ecpf_cli::SequenceInfo,
+    info: &ecpf::SequenceInfo,
     cameras: &[usize],
 ) -> anyhow::Result<Vec<Box<dyn FrameSink>>> {
     use ecpf_cli::rerun_log::{RerunLogger, RerunTarget};
@@ -909,7 +903,7 @@ fn rerun_sink(
 #[cfg(not(feature = "rerun"))]
 fn rerun_sink(
     args: &RunArgs,
-    _info: &ecpf_cli::SequenceInfo,
+    _info: &ecpf::SequenceInfo,
     _cameras: &[usize],
 ) -> anyhow::Result<Vec<Box<dyn FrameSink>>> {
     if args.rrd.is_some() || args.spawn || args.connect.is_some() {
@@ -949,7 +943,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .oracle
         .as_deref()
         .map(|value| {
-            let parts = ecpf_cli::run::parse_oracle(value).ok_or_else(|| {
+            let parts = ecpf::run::parse_oracle(value).ok_or_else(|| {
                 BadInput(anyhow::anyhow!(
                     "--oracle {value}: expected all, or a comma-separated list of depth, position, orientation, joints and candidate"
                 ))
@@ -991,7 +985,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         },
         seed: tracker_config.particles.seed,
         init: args.take.init.clone(),
-        oracle: oracle.as_ref().map(ecpf_cli::run::oracle_name),
+        oracle: oracle.as_ref().map(ecpf::run::oracle_name),
     };
     // The outputs exist from here on; whatever stops the run (Ctrl-C included) finishes them
     // with the frames done, none if it stops while the exemplars load.
@@ -1091,7 +1085,7 @@ struct OutputsThenResults<'a> {
 }
 
 impl FrameSink for OutputsThenResults<'_> {
-    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
         self.sinks.frame(record)?;
         if let Some(r) = self.results.as_mut() {
             r.frame(record)?;
@@ -1099,7 +1093,7 @@ impl FrameSink for OutputsThenResults<'_> {
         Ok(())
     }
 
-    fn finish(&mut self, summary: &RunSummary) -> ecpf_cli::Result<()> {
+    fn finish(&mut self, summary: &RunSummary) -> ecpf::Result<()> {
         if !self.quiet && (self.results.is_some() || self.sinks.len() > 1) {
             eprintln!("writing the outputs");
         }
@@ -1114,10 +1108,10 @@ impl FrameSink for OutputsThenResults<'_> {
 
 /// A run's error: reading the take's files is the input's fault (exit 2), writing outputs is
 /// judged as [`output_error`].
-fn run_error(e: SequenceError) -> anyhow::Error {
+fn run_error(e: Error) -> anyhow::Error {
     match &e {
-        SequenceError::Io { path, .. } if !path.exists() || path.is_dir() => bad(e),
-        SequenceError::Io { .. } => output_error(e),
+        Error::Io { path, .. } if !path.exists() || path.is_dir() => bad(e),
+        Error::Io { .. } => output_error(e),
         _ => bad(e),
     }
 }
@@ -1283,8 +1277,8 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(dir) = &args.out {
         check_apart(("--out", dir), &take_inputs(&args.take))?;
-        ecpf_cli::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
-        ecpf_cli::atomic::check_writable(dir).map_err(output_error)?;
+        ecpf::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
+        ecpf::atomic::check_writable(dir).map_err(output_error)?;
     }
     let all: Vec<usize> = (0..info.cameras.len()).collect();
     let mut runs: Vec<(FilterKind, Vec<usize>)> = vec![
@@ -1498,11 +1492,11 @@ fn write_compare(
     rows: &[CompareRow],
     table: &str,
 ) -> anyhow::Result<()> {
-    let staging = ecpf_cli::atomic::stage_dir(dir, args.force, "compare").map_err(output_error)?;
+    let staging = ecpf::atomic::stage_dir(dir, args.force, "compare").map_err(output_error)?;
     let tmp = staging.path();
-    ecpf_cli::atomic::write_file(&tmp.join("table.md"), table.as_bytes())?;
+    ecpf::atomic::write_file(&tmp.join("table.md"), table.as_bytes())?;
     let json = serde_json::to_string_pretty(&compare_json(rows))? + "\n";
-    ecpf_cli::atomic::write_file(&tmp.join("table.json"), json.as_bytes())?;
+    ecpf::atomic::write_file(&tmp.join("table.json"), json.as_bytes())?;
     let mut csv = String::from("filter,cameras,smoothing_sigma_s,condition,frame,error_mm\n");
     for r in rows {
         let cameras: Vec<String> = r.cameras.iter().map(|c| c.to_string()).collect();
@@ -1519,7 +1513,7 @@ fn write_compare(
             ));
         }
     }
-    ecpf_cli::atomic::write_file(&tmp.join("errors.csv"), csv.as_bytes())?;
+    ecpf::atomic::write_file(&tmp.join("errors.csv"), csv.as_bytes())?;
     for condition in ["normal", "drop", "every"] {
         let series: Vec<Series> = rows
             .iter()
@@ -1545,7 +1539,7 @@ fn config_command() -> anyhow::Result<ExitCode> {
 }
 
 fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
-    use ecpf_cli::exemplars::{
+    use ecpf::exemplars::{
         BuildParams, build_exemplar_set_with, info_text, load_exemplar_set, load_provenance,
         save_exemplar_set,
     };
@@ -1564,13 +1558,13 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
                 frames_per_motion: frames_per_motion.unwrap_or(default.frames_per_motion),
                 ..default
             };
-            ecpf_cli::atomic::check_target_file(out, *force).map_err(output_error)?;
-            ecpf_cli::atomic::check_writable(out).map_err(output_error)?;
+            ecpf::atomic::check_target_file(out, *force).map_err(output_error)?;
+            ecpf::atomic::check_writable(out).map_err(output_error)?;
             let reporter = WorkProgress::new(stop_flag(), false);
             let started = std::time::Instant::now();
             let (set, provenance) = match build_exemplar_set_with(&params, &reporter) {
                 Ok(built) => built,
-                Err(SequenceError::Interrupted) => {
+                Err(Error::Interrupted) => {
                     reporter.done();
                     eprintln!("interrupted; nothing written");
                     return Ok(ExitCode::from(130));
@@ -1585,9 +1579,7 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
                 started.elapsed().as_secs_f64()
             );
             save_exemplar_set(&set, &provenance, out, *force).map_err(|e| match &e {
-                SequenceError::Io { source, .. }
-                    if source.kind() != std::io::ErrorKind::AlreadyExists =>
-                {
+                Error::Io { source, .. } if source.kind() != std::io::ErrorKind::AlreadyExists => {
                     anyhow::Error::new(e)
                 }
                 _ => bad(e),
@@ -1604,9 +1596,9 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
 }
 
 fn edges_command(args: &EdgesArgs) -> anyhow::Result<()> {
-    ecpf_cli::atomic::check_apart(("OUTPUT", &args.output), &[("INPUT", &args.input)])
+    ecpf::atomic::check_apart(("OUTPUT", &args.output), &[("INPUT", &args.input)])
         .map_err(output_error)?;
-    ecpf_cli::atomic::check_target_file(&args.output, args.force).map_err(output_error)?;
+    ecpf::atomic::check_target_file(&args.output, args.force).map_err(output_error)?;
     let image = image::open(&args.input)
         .with_context(|| format!("{}: cannot read the image", args.input.display()))
         .map_err(bad)?
@@ -1624,7 +1616,7 @@ fn edges_command(args: &EdgesArgs) -> anyhow::Result<()> {
     out.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .with_context(|| format!("{}: cannot encode the PNG", args.output.display()))?;
     let mut file =
-        ecpf_cli::atomic::AtomicFile::create(&args.output, args.force).map_err(output_error)?;
+        ecpf::atomic::AtomicFile::create(&args.output, args.force).map_err(output_error)?;
     file.write_all(&png).map_err(output_error)?;
     file.commit().map_err(output_error)?;
     let edge_px = out.as_raw().iter().filter(|&&v| v > 0).count();

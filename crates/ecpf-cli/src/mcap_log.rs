@@ -24,10 +24,10 @@ use ecpf_core::{DOF_NAMES, Joint};
 use mcap::records::MessageHeader;
 use serde_json::json;
 
-use crate::error::{Result, SequenceError};
 use crate::output::encode_jpeg;
-use crate::run::{FrameRecord, FrameSink, RunSummary};
-use crate::source::{Joints, SequenceInfo};
+use ecpf::run::{FrameRecord, FrameSink, RunSummary};
+use ecpf::source::{Joints, SequenceInfo};
+use ecpf::{Error, Result};
 
 /// The topics, in the order their channels are added.
 pub const TOPIC_ESTIMATE: &str = "/ecpf/estimate";
@@ -141,8 +141,8 @@ fn joints_json(joints: &Joints, std_mm: Option<&[f64; 15]>) -> serde_json::Value
 pub struct McapWriter {
     dest: PathBuf,
     writer: Option<mcap::Writer<BufWriter<File>>>,
-    /// The staging folder of the file being written ([`crate::atomic`]); dropped, it is removed.
-    staging: Option<crate::atomic::Staging>,
+    /// The staging folder of the file being written ([`ecpf::atomic`]); dropped, it is removed.
+    staging: Option<ecpf::atomic::Staging>,
     estimate: u16,
     truth: u16,
     error: u16,
@@ -157,8 +157,8 @@ fn log_time_ns(time_s: f64) -> u64 {
     (time_s.max(0.0) * 1e9).round() as u64
 }
 
-fn mcap_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
-    SequenceError::Io {
+fn mcap_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(format!("MCAP: {e}")),
     }
@@ -173,13 +173,13 @@ impl McapWriter {
         info: &SequenceInfo,
         cameras: &[usize],
     ) -> Result<Self> {
-        crate::atomic::check_target_file(dest, force)?;
-        let staging = crate::atomic::Staging::beside(dest)?;
+        ecpf::atomic::check_target_file(dest, force)?;
+        let staging = ecpf::atomic::Staging::beside(dest)?;
         let file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
             .open(staging.file_path())
-            .map_err(|source| SequenceError::Io {
+            .map_err(|source| Error::Io {
                 path: dest.to_path_buf(),
                 source,
             })?;

@@ -7,13 +7,13 @@
 //! | --- | --- |
 //! | `joints.csv` | `frame,time_s,joint,x_mm,y_mm,z_mm,std_mm`: each estimated joint in the world frame (mm, z up) and its posterior standard deviation over the particles (mm); frames without an estimate have no rows |
 //! | `pose.csv` | `frame,time_s` and the 25 state values named as in [`ecpf_core::DOF_NAMES`] (m and rad) |
-//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm,effective_sample_size`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the next two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`crate::metrics`]; the next is that signed error of the exemplar estimate's pelvis; the last is the particle weights' effective sample size after the frame's update ([`ecpf_vision::FrameResult::effective_sample_size`]); empty cells where there is no ground truth or estimate |
+//! | `errors.csv` | `frame,time_s,error_mm,reprojection_px_<camera>...,confidence,observed,initialized,exemplar_error_mm,root_aligned_error_mm,pelvis_depth_error_mm,exemplar_pelvis_depth_error_mm,effective_sample_size`: `exemplar_error_mm` is the 3D error of the frame's exemplar estimate alone (the joints of EC-PF's `x̂_matched`, before the filter); the next two split the error into the posture (pelvises made to coincide) and the pelvis's signed error along camera 0's line of sight (positive: too far), see [`ecpf::metrics`]; the next is that signed error of the exemplar estimate's pelvis; the last is the particle weights' effective sample size after the frame's update ([`ecpf_vision::FrameResult::effective_sample_size`]); empty cells where there is no ground truth or estimate |
 //! | `summary.json` | the [`RunReport`]: identical for identical inputs, seed and threads |
 //! | `timing.json` | wall-clock figures (fps, seconds per stage), which vary run to run |
-//! | `motion.bvh` | the tracked motion ([`crate::bvh_writer`]), from the first estimated frame |
+//! | `motion.bvh` | the tracked motion ([`ecpf::bvh_writer`]), from the first estimated frame |
 //! | `error.png` | the per-frame error plot ([`crate::plot`]), when the take has ground truth |
 //! | `overlay/NNNNNN.png` | with `--overlay`: camera 0's frame with the silhouette the tracker used (its outline, cyan), the estimate (green) and the truth (red) drawn on it |
-//! | `smoothed/` | with `ecpf run --smooth SECONDS`: the offline-smoothed trajectory ([`crate::run::SmoothedRun`]) as `joints.csv` and `pose.csv` (as above, without `std_mm`), `errors.csv` (`frame,time_s,error_mm,root_aligned_error_mm,pelvis_depth_error_mm`) and `motion.bvh`; `error.png` then plots it too |
+//! | `smoothed/` | with `ecpf run --smooth SECONDS`: the offline-smoothed trajectory ([`ecpf::run::SmoothedRun`]) as `joints.csv` and `pose.csv` (as above, without `std_mm`), `errors.csv` (`frame,time_s,error_mm,root_aligned_error_mm,pelvis_depth_error_mm`) and `motion.bvh`; `error.png` then plots it too |
 //!
 //! The folder is written under a temporary name beside `DIR` and renamed when complete, also
 //! after Ctrl-C (it then holds the frames done).
@@ -25,13 +25,13 @@ use ecpf_core::{BodyModel, BodyState, Camera, DOF_NAMES, JOINT_COUNT, Joint, Pt2
 use image::{GrayImage, Rgb, RgbImage};
 use serde::Serialize;
 
-use crate::atomic::{AtomicFile, Staging, stage_dir};
-use crate::bvh_writer::{bvh_hierarchy, bvh_motion_header, bvh_motion_line};
-use crate::error::{Result, SequenceError};
-use crate::metrics::ErrorSummary;
 use crate::plot::{Series, write_error_plot};
-use crate::run::{FrameRecord, FrameSink, RunSummary, SmoothedRun};
-use crate::source::{Joints, SequenceInfo};
+use ecpf::atomic::{AtomicFile, Staging, stage_dir};
+use ecpf::bvh_writer::{bvh_hierarchy, bvh_motion_header, bvh_motion_line};
+use ecpf::metrics::ErrorSummary;
+use ecpf::run::{FrameRecord, FrameSink, RunSummary, SmoothedRun};
+use ecpf::source::{Joints, SequenceInfo};
+use ecpf::{Error, Result};
 
 /// What was run, for the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -51,7 +51,7 @@ pub struct RunDescription {
     /// `auto` or `gt`.
     pub init: String,
     /// The parts of the exemplar estimate taken from the ground truth (`ecpf run --oracle`,
-    /// a diagnosis, see [`crate::run::parse_oracle`]); absent from the JSON without it.
+    /// a diagnosis, see [`ecpf::run::parse_oracle`]); absent from the JSON without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub oracle: Option<String>,
 }
@@ -163,7 +163,7 @@ pub struct Timing {
     /// Frames per second, frame decoding excluded.
     pub fps_excluding_decode: f64,
     /// Seconds per stage.
-    pub seconds: crate::run::StageTimes,
+    pub seconds: ecpf::run::StageTimes,
     /// Wall-clock seconds of the run.
     pub wall_s: f64,
 }
@@ -194,8 +194,8 @@ pub fn report_json(report: &RunReport, timing: &Timing) -> serde_json::Value {
     value
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SequenceError + '_ {
-    move |source| SequenceError::Io {
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
         path: path.to_path_buf(),
         source,
     }
@@ -282,7 +282,7 @@ const BVH_FRAMES_FILE: &str = ".motion-frames.txt";
 /// into place.
 pub struct ResultsWriter {
     dest: PathBuf,
-    /// The staging folder's path (see [`crate::atomic`]).
+    /// The staging folder's path (see [`ecpf::atomic`]).
     tmp: PathBuf,
     /// The staging folder, until it is moved into place; dropped, it is removed.
     staging: Option<Staging>,
@@ -391,7 +391,7 @@ impl ResultsWriter {
             .tmp
             .join("overlay")
             .join(format!("{:06}.png", record.number));
-        image.save(&path).map_err(|e| SequenceError::Image {
+        image.save(&path).map_err(|e| Error::Image {
             path,
             message: format!("cannot write the overlay: {e}"),
         })
@@ -435,10 +435,10 @@ impl ResultsWriter {
     fn finish_inner(&mut self, summary: &RunSummary) -> Result<()> {
         let report = RunReport::new(&self.description, summary);
         let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
-        crate::atomic::write_file(&self.tmp.join("summary.json"), text.as_bytes())?;
+        ecpf::atomic::write_file(&self.tmp.join("summary.json"), text.as_bytes())?;
         if let Some(timing) = &self.timing {
             let text = serde_json::to_string_pretty(timing).unwrap_or_default() + "\n";
-            crate::atomic::write_file(&self.tmp.join("timing.json"), text.as_bytes())?;
+            ecpf::atomic::write_file(&self.tmp.join("timing.json"), text.as_bytes())?;
         }
         if let Some(files) = self.files.take() {
             files.joints.commit()?;
@@ -505,7 +505,7 @@ impl ResultsWriter {
 impl FrameSink for ResultsWriter {
     fn frame(&mut self, record: &FrameRecord<'_>) -> Result<()> {
         let Some(files) = self.files.as_mut() else {
-            return Err(SequenceError::Io {
+            return Err(Error::Io {
                 path: self.dest.clone(),
                 source: std::io::Error::other("the results were already finished"),
             });
@@ -543,9 +543,9 @@ impl FrameSink for ResultsWriter {
                     .forward_kinematics(&e.state)
                     .joints_in_world;
                 (
-                    Some(crate::metrics::joint_error_mm(&joints, truth)),
+                    Some(ecpf::metrics::joint_error_mm(&joints, truth)),
                     record.tracker.cameras().first().and_then(|camera| {
-                        crate::metrics::pelvis_depth_error_mm(camera, &joints, truth)
+                        ecpf::metrics::pelvis_depth_error_mm(camera, &joints, truth)
                     }),
                 )
             }

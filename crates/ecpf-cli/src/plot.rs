@@ -9,7 +9,7 @@ use std::sync::Once;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use crate::error::{Result, SequenceError};
+use ecpf::{Error, Result};
 
 /// The font every plot uses (DejaVu Sans, Bitstream Vera licence: `assets/`).
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -42,8 +42,8 @@ const COLOURS: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-fn plot_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
-    SequenceError::Image {
+fn plot_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Image {
         path: path.to_path_buf(),
         message: format!("cannot draw the plot: {e}"),
     }
@@ -150,7 +150,7 @@ pub fn write_error_plot(path: &Path, title: &str, series: &[Series]) -> Result<(
             image::ImageFormat::Png,
         )
         .map_err(|e| plot_error(path, e))?;
-    crate::atomic::write_file(path, &bytes)
+    ecpf::atomic::write_file(path, &bytes)
 }
 
 #[cfg(test)]

@@ -20,10 +20,10 @@ use std::path::PathBuf;
 use ecpf_core::{BodyState, Camera, Joint, lift::BONES};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
-use crate::error::{Result, SequenceError};
 use crate::output::encode_jpeg;
-use crate::run::{FrameRecord, FrameSink, RunSummary};
-use crate::source::{Joints, SequenceInfo};
+use ecpf::run::{FrameRecord, FrameSink, RunSummary};
+use ecpf::source::{Joints, SequenceInfo};
+use ecpf::{Error, Result};
 
 /// Particles drawn in `world/particles` at most (an evenly spaced subset of larger clouds).
 pub const MAX_PARTICLES_DRAWN: usize = 200;
@@ -46,15 +46,15 @@ const CLASS_SMOOTHED: u16 = 2;
 /// The Rerun sink.
 pub struct RerunLogger {
     stream: Option<RecordingStream>,
-    /// The staging folder of a file recording ([`crate::atomic`]); dropped, it is removed.
-    file: Option<crate::atomic::Staging>,
+    /// The staging folder of a file recording ([`ecpf::atomic`]); dropped, it is removed.
+    file: Option<ecpf::atomic::Staging>,
     cameras: Vec<(usize, Camera, String)>,
     model: ecpf_core::BodyModel,
     jpeg: Vec<u8>,
 }
 
-fn rerun_error(what: &str, e: impl std::fmt::Display) -> SequenceError {
-    SequenceError::Io {
+fn rerun_error(what: &str, e: impl std::fmt::Display) -> Error {
+    Error::Io {
         path: PathBuf::from(what),
         source: std::io::Error::other(format!("Rerun: {e}")),
     }
@@ -83,8 +83,8 @@ impl RerunLogger {
         let builder = RecordingStreamBuilder::new("ecpf");
         let (stream, file) = match target {
             RerunTarget::File(dest) => {
-                crate::atomic::check_target_file(dest, force)?;
-                let staging = crate::atomic::Staging::beside(dest)?;
+                ecpf::atomic::check_target_file(dest, force)?;
+                let staging = ecpf::atomic::Staging::beside(dest)?;
                 let stream = builder
                     .save(staging.file_path())
                     .map_err(|e| rerun_error(&dest.display().to_string(), e))?;
@@ -114,7 +114,7 @@ impl RerunLogger {
                     )
                 })
                 .collect(),
-            model: ecpf_core::BodyModel::new(info.body).map_err(|e| SequenceError::Core {
+            model: ecpf_core::BodyModel::new(info.body).map_err(|e| Error::Core {
                 path: PathBuf::from(&info.name),
                 location: "body".to_string(),
                 source: e,

@@ -1,6 +1,6 @@
 //! The gait generator: published curves, joint limits, ground contact, paths and profiles.
 
-use ecpf_cli::gait::{
+use ecpf::gait::{
     self, Gait, GaitParams, Motion, MotionParams, Trajectory, WALK_HIP_FLEX, WALK_KNEE_FLEX,
 };
 use ecpf_core::{BodyModel, BodyState, Joint, PI, Real, dof, wrap_angle};

@@ -47,7 +47,7 @@ use image::{DynamicImage, GrayImage, ImageBuffer, ImageFormat, ImageReader, Pixe
 use serde::{Deserialize, Serialize};
 
 use crate::atomic::stage_dir;
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View};
 
 /// The value of the manifest's `format` field that this version reads and writes.
@@ -294,7 +294,7 @@ impl Manifest {
 
     fn check(&self, manifest_path: &Path) -> Result<CheckedManifest> {
         let mut warnings = Vec::new();
-        let invalid = |location: String, message: String| SequenceError::Invalid {
+        let invalid = |location: String, message: String| Error::Invalid {
             path: manifest_path.to_path_buf(),
             location,
             message,
@@ -336,7 +336,7 @@ impl Manifest {
                 c.rotation,
                 c.translation,
             )
-            .map_err(|source| SequenceError::Core {
+            .map_err(|source| Error::Core {
                 path: manifest_path.to_path_buf(),
                 location: format!("cameras[{i}].{}", core_field(&source)),
                 source,
@@ -369,7 +369,7 @@ impl Manifest {
         }
 
         let body = self.body.unwrap_or_default();
-        body.validate().map_err(|source| SequenceError::Core {
+        body.validate().map_err(|source| Error::Core {
             path: manifest_path.to_path_buf(),
             location: core_field(&source),
             source,
@@ -464,7 +464,7 @@ impl Sequence {
             has_background,
             warnings,
         } = manifest.check(&manifest_path)?;
-        let invalid = |location: String, message: String| SequenceError::Invalid {
+        let invalid = |location: String, message: String| Error::Invalid {
             path: manifest_path.clone(),
             location,
             message,
@@ -608,7 +608,7 @@ impl Sequence {
                 must_exist(&path, &manifest_path, "ground_truth".into(), "the file")?;
                 let table = read_ground_truth_csv(&path)?;
                 if let Some((&n, _)) = table.iter().find(|(n, _)| **n < frame_start || **n > last) {
-                    return Err(SequenceError::Invalid {
+                    return Err(Error::Invalid {
                         path,
                         location: format!("frame {n}"),
                         message: format!(
@@ -675,7 +675,7 @@ impl Sequence {
         if self.contains(number) {
             Ok(())
         } else {
-            Err(SequenceError::Argument {
+            Err(Error::Argument {
                 name: "frame",
                 value: number.to_string(),
                 expected: format!(
@@ -716,7 +716,7 @@ impl FrameSource for Sequence {
         let cameras = self.info.cameras.len();
         let count = self.info.background_count;
         let Some(bg) = self.files.get(camera).and_then(|f| f.background.as_ref()) else {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "camera",
                 value: camera.to_string(),
                 expected: if camera < cameras {
@@ -730,7 +730,7 @@ impl FrameSource for Sequence {
             });
         };
         if index >= count {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "background index",
                 value: index.to_string(),
                 expected: format!("an index below background_count = {count}"),
@@ -764,7 +764,7 @@ fn core_field(e: &CoreError) -> String {
 fn must_exist(path: &Path, manifest: &Path, location: String, what: &str) -> Result<()> {
     let is_image = location != "ground_truth";
     match fs::metadata(path) {
-        Err(e) if e.kind() == io::ErrorKind::NotFound => Err(SequenceError::Invalid {
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Err(Error::Invalid {
             path: manifest.to_path_buf(),
             location,
             message: format!(
@@ -785,12 +785,12 @@ fn must_exist(path: &Path, manifest: &Path, location: String, what: &str) -> Res
 fn read_text(path: &Path) -> Result<String> {
     match fs::read_to_string(path) {
         Ok(t) => Ok(t),
-        Err(e) if e.kind() == io::ErrorKind::InvalidData => Err(SequenceError::Invalid {
+        Err(e) if e.kind() == io::ErrorKind::InvalidData => Err(Error::Invalid {
             path: path.to_path_buf(),
             location: "file".into(),
             message: "is not UTF-8 text".into(),
         }),
-        Err(source) => Err(SequenceError::Io {
+        Err(source) => Err(Error::Io {
             path: path.to_path_buf(),
             source,
         }),
@@ -810,17 +810,17 @@ fn parse_manifest(path: &Path, text: &str) -> Result<Manifest> {
         let at = format!("line {}, column {}", e.line(), e.column());
         let field = json_path_at(text, byte_offset(text, e.line(), e.column()));
         match e.classify() {
-            serde_json::error::Category::Data if !field.is_empty() => SequenceError::Invalid {
+            serde_json::error::Category::Data if !field.is_empty() => Error::Invalid {
                 path: path.to_path_buf(),
                 location: field,
                 message: format!("{message} ({at})"),
             },
-            serde_json::error::Category::Data => SequenceError::Invalid {
+            serde_json::error::Category::Data => Error::Invalid {
                 path: path.to_path_buf(),
                 location: at,
                 message,
             },
-            _ => SequenceError::Invalid {
+            _ => Error::Invalid {
                 path: path.to_path_buf(),
                 location: at,
                 message: if field.is_empty() {
@@ -833,7 +833,7 @@ fn parse_manifest(path: &Path, text: &str) -> Result<Manifest> {
     };
     let value: serde_json::Value = serde_json::from_str(text).map_err(json_error)?;
     let Some(object) = value.as_object() else {
-        return Err(SequenceError::Invalid {
+        return Err(Error::Invalid {
             path: path.to_path_buf(),
             location: "top level".into(),
             message: "must be a JSON object `{ \"format\": \"ecpf-sequence/1\", ... }`".into(),
@@ -842,21 +842,21 @@ fn parse_manifest(path: &Path, text: &str) -> Result<Manifest> {
     match object.get("format") {
         Some(serde_json::Value::String(f)) if f == FORMAT => {}
         Some(serde_json::Value::String(f)) => {
-            return Err(SequenceError::Invalid {
+            return Err(Error::Invalid {
                 path: path.to_path_buf(),
                 location: "format".into(),
                 message: format!("unsupported format `{f}`; this version of ecpf reads `{FORMAT}`"),
             });
         }
         Some(other) => {
-            return Err(SequenceError::Invalid {
+            return Err(Error::Invalid {
                 path: path.to_path_buf(),
                 location: "format".into(),
                 message: format!("must be the string `{FORMAT}`, got `{other}`"),
             });
         }
         None => {
-            return Err(SequenceError::Invalid {
+            return Err(Error::Invalid {
                 path: path.to_path_buf(),
                 location: "format".into(),
                 message: format!("missing field `format`; expected `\"format\": \"{FORMAT}\"`"),
@@ -1053,12 +1053,12 @@ impl PathScan<'_> {
 
 /// Checks that `path` is a non-empty regular file.
 fn file_exists(path: &Path) -> Result<()> {
-    let meta = fs::metadata(path).map_err(|source| SequenceError::Io {
+    let meta = fs::metadata(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })?;
     if !meta.is_file() {
-        return Err(SequenceError::Image {
+        return Err(Error::Image {
             path: path.to_path_buf(),
             message: if meta.is_dir() {
                 "is a folder, expected an image file".into()
@@ -1068,7 +1068,7 @@ fn file_exists(path: &Path) -> Result<()> {
         });
     }
     if meta.len() == 0 {
-        return Err(SequenceError::Image {
+        return Err(Error::Image {
             path: path.to_path_buf(),
             message: "is empty (0 bytes), expected a PNG or JPEG image".into(),
         });
@@ -1076,8 +1076,8 @@ fn file_exists(path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn image_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
-    SequenceError::Image {
+fn image_error(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Image {
         path: path.to_path_buf(),
         message: format!("cannot decode the image: {e}"),
     }
@@ -1086,7 +1086,7 @@ fn image_error(path: &Path, e: impl std::fmt::Display) -> SequenceError {
 /// The bytes of an image file the manifest names (a non-empty regular file).
 fn read_image_file(path: &Path) -> Result<Vec<u8>> {
     file_exists(path)?;
-    fs::read(path).map_err(|source| SequenceError::Io {
+    fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })
@@ -1095,13 +1095,13 @@ fn read_image_file(path: &Path) -> Result<Vec<u8>> {
 fn reader<'a>(bytes: &'a [u8], path: &Path) -> Result<ImageReader<io::Cursor<&'a [u8]>>> {
     let reader = ImageReader::new(io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(|source| SequenceError::Io {
+        .map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
         })?;
     match reader.format() {
         Some(ImageFormat::Png | ImageFormat::Jpeg) => Ok(reader),
-        _ => Err(SequenceError::Image {
+        _ => Err(Error::Image {
             path: path.to_path_buf(),
             message: "is not a PNG or JPEG image".into(),
         }),
@@ -1212,7 +1212,7 @@ pub fn decode_frame(bytes: &[u8], path_for_errors: &Path) -> Result<DynamicImage
         | DynamicImage::ImageRgb16(_)
         | DynamicImage::ImageRgba16(_)) => DynamicImage::ImageRgb8(img.to_rgb8()),
         other => {
-            return Err(SequenceError::Image {
+            return Err(Error::Image {
                 path: path.to_path_buf(),
                 message: format!(
                     "has an unsupported pixel type {:?}; expected 8- or 16-bit gray or RGB",
@@ -1251,7 +1251,7 @@ pub fn decode_mask(bytes: &[u8], path_for_errors: &Path) -> Result<GrayImage> {
         DynamicImage::ImageRgb16(m) => threshold(&m, 3),
         DynamicImage::ImageRgba16(m) => threshold(&m, 3),
         other => {
-            return Err(SequenceError::Image {
+            return Err(Error::Image {
                 path: path.to_path_buf(),
                 message: format!(
                     "has an unsupported pixel type {:?} for a mask; expected gray or RGB",
@@ -1266,7 +1266,7 @@ fn check_size(path: &Path, camera: &Camera, index: usize, width: u32, height: u3
     if (width, height) == (camera.width_px(), camera.height_px()) {
         Ok(())
     } else {
-        Err(SequenceError::Image {
+        Err(Error::Image {
             path: path.to_path_buf(),
             message: format!(
                 "is {width}×{height} px, but sequence.json gives cameras[{index}] \
@@ -1285,7 +1285,7 @@ fn check_size(path: &Path, camera: &Camera, index: usize, width: u32, height: u3
 /// (about 500 bytes per frame while it is checked) is held, never the whole text.
 pub fn read_ground_truth_csv(path: &Path) -> Result<BTreeMap<i64, Joints>> {
     use std::io::BufRead;
-    let file = fs::File::open(path).map_err(|source| SequenceError::Io {
+    let file = fs::File::open(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })?;
@@ -1294,14 +1294,14 @@ pub fn read_ground_truth_csv(path: &Path) -> Result<BTreeMap<i64, Joints>> {
         match line {
             Ok(l) => table.row(i + 1, &l)?,
             Err(e) if e.kind() == io::ErrorKind::InvalidData => {
-                return Err(SequenceError::Invalid {
+                return Err(Error::Invalid {
                     path: path.to_path_buf(),
                     location: format!("line {}", i + 1),
                     message: "is not UTF-8 text".into(),
                 });
             }
             Err(source) => {
-                return Err(SequenceError::Io {
+                return Err(Error::Io {
                     path: path.to_path_buf(),
                     source,
                 });
@@ -1338,8 +1338,8 @@ impl<'a> GroundTruthTable<'a> {
         }
     }
 
-    fn at(&self, line: usize, message: String) -> SequenceError {
-        SequenceError::Invalid {
+    fn at(&self, line: usize, message: String) -> Error {
+        Error::Invalid {
             path: self.path.to_path_buf(),
             location: format!("line {line}"),
             message,
@@ -1503,7 +1503,7 @@ pub fn write_sequence(
 fn check_selection(info: &SequenceInfo, frames: &[i64]) -> Result<()> {
     let first = info.frame_start;
     let last = info.frame_start + info.frame_count as i64 - 1;
-    let argument = |value: String, expected: String| SequenceError::Argument {
+    let argument = |value: String, expected: String| Error::Argument {
         name: "frames",
         value,
         expected,
@@ -1527,18 +1527,18 @@ fn check_selection(info: &SequenceInfo, frames: &[i64]) -> Result<()> {
 }
 
 fn write_png(path: &Path, image: &DynamicImage) -> Result<()> {
-    let file = fs::File::create(path).map_err(|source| SequenceError::Io {
+    let file = fs::File::create(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })?;
     let mut w = BufWriter::new(file);
     image
         .write_to(&mut w, ImageFormat::Png)
-        .map_err(|e| SequenceError::Image {
+        .map_err(|e| Error::Image {
             path: path.to_path_buf(),
             message: format!("cannot encode the PNG: {e}"),
         })?;
-    w.flush().map_err(|source| SequenceError::Io {
+    w.flush().map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })
@@ -1556,7 +1556,7 @@ fn storable(image: DynamicImage) -> DynamicImage {
 }
 
 fn mkdir(path: &Path) -> Result<()> {
-    fs::create_dir_all(path).map_err(|source| SequenceError::Io {
+    fs::create_dir_all(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
         source,
     })
@@ -1582,7 +1582,7 @@ fn write_into(
         if (w, h) == (camera.width_px(), camera.height_px()) {
             Ok(())
         } else {
-            Err(SequenceError::Image {
+            Err(Error::Image {
                 path: path.to_path_buf(),
                 message: format!(
                     "the source gave a {what} of {w}×{h} px for camera `{}`, which is {}×{} px",
@@ -1623,7 +1623,7 @@ fn write_into(
         let written = first + k as i64;
         let frame = source.frame(number)?;
         if frame.views.len() != info.cameras.len() {
-            return Err(SequenceError::Invalid {
+            return Err(Error::Invalid {
                 path: tmp.to_path_buf(),
                 location: format!("frame {number}"),
                 message: format!(
@@ -1644,7 +1644,7 @@ fn write_into(
                     .join(format!("{}_fg", names[c]))
                     .join(frame_pattern.format(written));
                 let Some(mask) = view.mask else {
-                    return Err(SequenceError::Invalid {
+                    return Err(Error::Invalid {
                         path,
                         location: format!("frame {number}, camera {c}"),
                         message: "the source has masks but gave none for this view".into(),
@@ -1666,7 +1666,7 @@ fn write_into(
 
     if info.has_ground_truth {
         let path = tmp.join(GROUND_TRUTH_FILE);
-        let file = fs::File::create(&path).map_err(|source| SequenceError::Io {
+        let file = fs::File::create(&path).map_err(|source| Error::Io {
             path: path.clone(),
             source,
         })?;
@@ -1680,7 +1680,7 @@ fn write_into(
             }
             w.flush()
         };
-        write().map_err(|source| SequenceError::Io { path, source })?;
+        write().map_err(|source| Error::Io { path, source })?;
     }
 
     let step = frames.get(1).map(|&f| f - first);
@@ -1736,13 +1736,13 @@ fn write_into(
             .map(|s| s.iter().copied().collect()),
     };
     let path = tmp.join(MANIFEST_FILE);
-    let mut json = serde_json::to_string_pretty(&manifest).map_err(|e| SequenceError::Invalid {
+    let mut json = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Invalid {
         path: path.clone(),
         location: "manifest".into(),
         message: format!("cannot serialise: {e}"),
     })?;
     json.push('\n');
-    fs::write(&path, json).map_err(|source| SequenceError::Io { path, source })
+    fs::write(&path, json).map_err(|source| Error::Io { path, source })
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 //! is `--frames 1..200 --drop 154..178` on a take numbered from 1:
 //!
 //! ```
-//! use ecpf_cli::frames::{FrameSelection, parse_range};
+//! use ecpf::frames::{FrameSelection, parse_range};
 //!
 //! let selection = FrameSelection {
 //!     frames: Some(parse_range("--frames", "1..200")?),
@@ -17,13 +17,13 @@
 //! let kept = selection.apply(1, 400)?;
 //! assert_eq!(kept.len(), 200 - 25);
 //! assert_eq!(kept[152..154], [153, 179]);
-//! # Ok::<(), ecpf_cli::SequenceError>(())
+//! # Ok::<(), ecpf::Error>(())
 //! ```
 //!
 //! `--every 4` turns a 60 Hz take into 15 Hz by keeping frames 1, 5, 9, … of a take numbered
 //! from 1.
 
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 
 /// Which source frames to use: `--frames`, then `--drop`, then `--every`.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -41,7 +41,7 @@ const RANGE_EXPECTED: &str = "a range `A..B` of frame numbers, inclusive at both
 /// Parses `A..B` (both ends inclusive, `A ≤ B`, integers, possibly negative). `arg_name` is the
 /// flag the text came from (`--drop`) and is named in the error.
 pub fn parse_range(arg_name: &'static str, text: &str) -> Result<(i64, i64)> {
-    let error = |expected: String| SequenceError::Argument {
+    let error = |expected: String| Error::Argument {
         name: arg_name,
         value: text.to_string(),
         expected,
@@ -68,7 +68,7 @@ impl FrameSelection {
             .ok()
             .and_then(|n| n.checked_sub(1))
             .and_then(|n| frame_start.checked_add(n))
-            .ok_or_else(|| SequenceError::Argument {
+            .ok_or_else(|| Error::Argument {
                 name: "take",
                 value: format!("{frame_count} frames from {frame_start}"),
                 expected: "a take with at least one frame".to_string(),
@@ -76,14 +76,14 @@ impl FrameSelection {
         let inside = |name: &'static str, (a, b): (i64, i64)| -> Result<()> {
             let value = format!("{a}..{b}");
             if a > b {
-                return Err(SequenceError::Argument {
+                return Err(Error::Argument {
                     name,
                     value,
                     expected: RANGE_EXPECTED.to_string(),
                 });
             }
             if a < frame_start || b > last {
-                return Err(SequenceError::Argument {
+                return Err(Error::Argument {
                     name,
                     value,
                     expected: format!("a range inside the take's frames {frame_start}..{last}"),
@@ -112,7 +112,7 @@ impl FrameSelection {
                 .map(|(a, b)| format!("{a}..{b}"))
                 .collect::<Vec<_>>()
                 .join(" ");
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "--drop",
                 value,
                 expected: format!("to leave at least one of the frames {lo}..{hi}"),
@@ -120,7 +120,7 @@ impl FrameSelection {
         }
         match self.every {
             None | Some(1) => Ok(kept),
-            Some(0) => Err(SequenceError::Argument {
+            Some(0) => Err(Error::Argument {
                 name: "--every",
                 value: "0".to_string(),
                 expected: "a step K ≥ 1 (keep every K-th frame)".to_string(),

@@ -127,7 +127,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bvh::{Bvh, BvhImport, JointMap, body_shape_from_bvh, bvh_states};
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 use crate::gait::{self, Motion, MotionParams};
 use crate::progress::Progress;
 use crate::synth::{EVALUATION_SEEDS, FOCAL_PX, IMAGE_HEIGHT, IMAGE_WIDTH, subject_shape};
@@ -234,7 +234,7 @@ impl BuildParams {
     /// [`EVALUATION_SEEDS`]; a target of at least 1.
     pub fn validate(&self) -> Result<()> {
         let arg = |name: &'static str, value: String, expected: &str| {
-            Err(SequenceError::Argument {
+            Err(Error::Argument {
                 name,
                 value,
                 expected: expected.to_string(),
@@ -478,7 +478,7 @@ fn cmu_files(params: &BuildParams) -> CmuFiles {
 }
 
 fn body_model(shape: BodyShape, what: &str) -> Result<BodyModel> {
-    BodyModel::new(shape).map_err(|e| SequenceError::Argument {
+    BodyModel::new(shape).map_err(|e| Error::Argument {
         name: "body",
         value: format!("{what}: {e}"),
         expected: "measurements in a human range".to_string(),
@@ -521,7 +521,7 @@ fn load_takes(params: &BuildParams, cmu: &CmuFiles) -> Result<Vec<Take>> {
         takes.extend(mirrored);
     }
     if takes.iter().all(|t| t.states.is_empty()) {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "training takes",
             value: "none".to_string(),
             expected: "at least one built-in motion or a CMU take".to_string(),
@@ -537,13 +537,11 @@ fn mirrored_take(take: &Take) -> Result<Take> {
         .iter()
         .enumerate()
         .map(|(frame, s)| {
-            take.model
-                .mirrored(s)
-                .ok_or_else(|| SequenceError::Argument {
-                    name: "training take",
-                    value: format!("{} frame {frame}", take.label),
-                    expected: "a pose whose mirror image solves by IK".to_string(),
-                })
+            take.model.mirrored(s).ok_or_else(|| Error::Argument {
+                name: "training take",
+                value: format!("{} frame {frame}", take.label),
+                expected: "a pose whose mirror image solves by IK".to_string(),
+            })
         })
         .collect::<Result<_>>()?;
     Ok(Take {
@@ -616,7 +614,7 @@ fn take_rasterizers(params: &BuildParams, pelvis_z_m: Real) -> Result<Vec<Vec<Ra
                         target,
                     )
                     .map(Rasterizer::new)
-                    .map_err(|source| SequenceError::Core {
+                    .map_err(|source| Error::Core {
                         path: PathBuf::from("<exemplar camera>"),
                         location: format!("elevation {e}°, distance {d} m"),
                         source,
@@ -908,7 +906,7 @@ impl DistanceMatrix {
                 *o = anchored_distance(a, &desc[j * DESCRIPTOR_LEN..(j + 1) * DESCRIPTOR_LEN]);
             }
             progress.advance(1);
-            Ok::<(), SequenceError>(())
+            Ok::<(), Error>(())
         })?;
         Ok(Self { n, upper })
     }
@@ -1299,7 +1297,7 @@ pub fn build_exemplar_set(params: &BuildParams) -> Result<(ExemplarSet, Provenan
 }
 
 /// [`build_exemplar_set`], telling `progress` each stage (rendering, distances, k-medoids,
-/// coverage) and stopping with [`SequenceError::Interrupted`] when it says so.
+/// coverage) and stopping with [`Error::Interrupted`] when it says so.
 pub fn build_exemplar_set_with(
     params: &BuildParams,
     progress: &dyn Progress,
@@ -1344,7 +1342,7 @@ pub fn build_exemplar_set_with(
         }
     }
     if jobs.len() > MAX_CANDIDATES {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "candidates",
             value: jobs.len().to_string(),
             expected: format!(
@@ -1357,7 +1355,7 @@ pub fn build_exemplar_set_with(
     let (candidates, rejected) =
         render_all(&jobs, group, &takes, &rasters, params, &features, progress)?;
     if candidates.is_empty() {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "candidates",
             value: "0 renders in view".to_string(),
             expected: "views that show the whole body (check the distances)".to_string(),
@@ -1503,8 +1501,8 @@ fn fnv1a64(bytes: &[u8]) -> u64 {
     h
 }
 
-fn io_error(path: &Path, source: std::io::Error) -> SequenceError {
-    SequenceError::Io {
+fn io_error(path: &Path, source: std::io::Error) -> Error {
+    Error::Io {
         path: path.to_path_buf(),
         source,
     }
@@ -1577,7 +1575,7 @@ pub fn save_exemplar_set(
             ),
         ));
     }
-    let json = serde_json::to_vec_pretty(provenance).map_err(|e| SequenceError::Invalid {
+    let json = serde_json::to_vec_pretty(provenance).map_err(|e| Error::Invalid {
         path: sidecar_path(path),
         location: "provenance".to_string(),
         message: e.to_string(),
@@ -1587,8 +1585,8 @@ pub fn save_exemplar_set(
 }
 
 /// Loads an exemplar set saved by [`save_exemplar_set`]. A missing file is an
-/// [`SequenceError::Io`]; a wrong magic word or version, a truncated or corrupted file is an
-/// [`SequenceError::Invalid`] naming the file and the byte offset.
+/// [`Error::Io`]; a wrong magic word or version, a truncated or corrupted file is an
+/// [`Error::Invalid`] naming the file and the byte offset.
 pub fn load_exemplar_set(path: &Path) -> Result<ExemplarSet> {
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
     ExemplarSet::from_bytes(&bytes).map_err(|e| {
@@ -1604,7 +1602,7 @@ pub fn load_exemplar_set(path: &Path) -> Result<ExemplarSet> {
             VisionError::InvalidParameter { .. } => ("header".to_string(), e.to_string()),
             _ => ("contents".to_string(), e.to_string()),
         };
-        SequenceError::Invalid {
+        Error::Invalid {
             path: path.to_path_buf(),
             location,
             message,
@@ -1622,7 +1620,7 @@ pub fn load_provenance(path: &Path) -> Result<Option<Provenance>> {
     };
     serde_json::from_str(&text)
         .map(Some)
-        .map_err(|e| SequenceError::Invalid {
+        .map_err(|e| Error::Invalid {
             path: side,
             location: format!("line {}", e.line()),
             message: e.to_string(),

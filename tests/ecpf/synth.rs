@@ -2,13 +2,13 @@
 
 use std::time::Instant;
 
-use ecpf_cli::FrameSource;
-use ecpf_cli::gait::{self, Motion, MotionParams};
-use ecpf_cli::synth::{self, BUILTIN_TAKES, SyntheticTake};
+use ecpf::FrameSource;
+use ecpf::gait::{self, Motion, MotionParams};
+use ecpf::synth::{self, BUILTIN_TAKES, SyntheticTake};
 use ecpf_core::{BodyModel, BodyShape, Pt2, dof};
 use image::{GrayImage, Rgb, RgbImage};
 
-fn rgb(view: &ecpf_cli::View) -> &RgbImage {
+fn rgb(view: &ecpf::View) -> &RgbImage {
     view.image.as_rgb8().expect("synthetic views are RGB")
 }
 
@@ -316,8 +316,8 @@ fn saves_frames_for_inspection_and_renders_quickly() {
 /// truth (here for a few frames of the built-in walk, all four cameras, masks and background).
 #[test]
 fn builtin_walk_written_and_read_back_is_identical() {
-    use ecpf_cli::sequence::{Sequence, WriteOptions, write_sequence};
-    let mut take = ecpf_cli::synth::builtin("walk", 2).unwrap();
+    use ecpf::sequence::{Sequence, WriteOptions, write_sequence};
+    let mut take = ecpf::synth::builtin("walk", 2).unwrap();
     let dir = std::env::temp_dir().join(format!("ecpf-walk-roundtrip-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let frames = [1, 2, 3, 4];

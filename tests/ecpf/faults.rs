@@ -4,10 +4,10 @@
 
 use std::ops::RangeInclusive;
 
-use ecpf_cli::frames::FrameSelection;
-use ecpf_cli::run::{FrameRecord, FrameSink, RunOptions, RunSummary, run_tracker};
-use ecpf_cli::synth;
-use ecpf_cli::{Frame, FrameSource, Joints, SequenceInfo};
+use ecpf::frames::FrameSelection;
+use ecpf::run::{FrameRecord, FrameSink, RunOptions, RunSummary, run_tracker};
+use ecpf::synth;
+use ecpf::{Frame, FrameSource, Joints, SequenceInfo};
 use ecpf_core::BodyModel;
 use ecpf_vision::{ExemplarMatcher, FilterKind, MatchParams, Tracker, TrackerConfig};
 use image::{DynamicImage, GrayImage, RgbImage};
@@ -38,7 +38,7 @@ impl<S: FrameSource> FrameSource for Faulty<S> {
         self.inner.info()
     }
 
-    fn frame(&mut self, number: i64) -> ecpf_cli::Result<Frame> {
+    fn frame(&mut self, number: i64) -> ecpf::Result<Frame> {
         let mut frame = self.inner.frame(number)?;
         if !self.range.contains(&number) {
             return Ok(frame);
@@ -72,11 +72,11 @@ impl<S: FrameSource> FrameSource for Faulty<S> {
         Ok(frame)
     }
 
-    fn background(&mut self, camera: usize, index: usize) -> ecpf_cli::Result<DynamicImage> {
+    fn background(&mut self, camera: usize, index: usize) -> ecpf::Result<DynamicImage> {
         self.inner.background(camera, index)
     }
 
-    fn ground_truth(&mut self, number: i64) -> ecpf_cli::Result<Option<Joints>> {
+    fn ground_truth(&mut self, number: i64) -> ecpf::Result<Option<Joints>> {
         self.inner.ground_truth(number)
     }
 }
@@ -88,7 +88,7 @@ struct Checked {
 }
 
 impl FrameSink for Checked {
-    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
         let r = record.result;
         if let Some(state) = &r.estimate {
             assert!(
@@ -111,7 +111,7 @@ impl FrameSink for Checked {
         Ok(())
     }
 
-    fn finish(&mut self, summary: &RunSummary) -> ecpf_cli::Result<()> {
+    fn finish(&mut self, summary: &RunSummary) -> ecpf::Result<()> {
         assert!(summary.error.mean_mm.is_none_or(f64::is_finite));
         Ok(())
     }
@@ -286,7 +286,7 @@ fn on_real_footage_the_track_is_kept_through_poor_silhouettes() {
     // replaces its track only by exemplar readings that fit better, so it is re-initialised on
     // a few frames, not on every frame that counts as lost.
     let mut source =
-        ecpf_cli::sequence::Sequence::open(&crate::repo_data("real/sports2d-walk")).unwrap();
+        ecpf::sequence::Sequence::open(&crate::repo_data("real/sports2d-walk")).unwrap();
     let info = source.info().clone();
     let frames = FrameSelection::default()
         .apply(info.frame_start, info.frame_count)

@@ -4,8 +4,8 @@ use crate::Scratch;
 use std::fs;
 use std::path::Path;
 
-use ecpf_cli::sequence::{Sequence, WriteOptions, read_ground_truth_csv, write_sequence};
-use ecpf_cli::{Frame, FrameSource, Joints, Result, SequenceError, SequenceInfo, View};
+use ecpf::sequence::{Sequence, WriteOptions, read_ground_truth_csv, write_sequence};
+use ecpf::{Error, Frame, FrameSource, Joints, Result, SequenceInfo, View};
 use ecpf_core::{BodyShape, BodyState, Camera, Distortion, Intrinsics, Joint, Pt3};
 use image::{DynamicImage, GrayImage, Luma, Rgb, RgbImage};
 use serde_json::{Value, json};
@@ -221,7 +221,7 @@ impl FrameSource for MemorySource {
 
     fn frame(&mut self, number: i64) -> Result<Frame> {
         if Some(number) == self.fail_at {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "frame",
                 value: number.to_string(),
                 expected: "a frame that does not fail".to_string(),
@@ -368,7 +368,7 @@ fn writer_refuses_bad_frame_lists() {
     for frames in [&[][..], &[9], &[10, 15], &[11, 10], &[10, 10]] {
         let out = scratch.path().join("x");
         let e = write_sequence(&mut source, frames, &out, &WriteOptions::default()).unwrap_err();
-        assert!(matches!(e, SequenceError::Argument { .. }), "{e}");
+        assert!(matches!(e, Error::Argument { .. }), "{e}");
         assert!(!out.exists());
     }
 }

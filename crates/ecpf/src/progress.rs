@@ -3,7 +3,7 @@
 //! Long library work (building an exemplar set) takes a [`Progress`] and tells it each stage
 //! and step; the `ecpf` binary draws a bar on a terminal and prints plain lines otherwise, and
 //! answers [`Progress::cancelled`] from its Ctrl-C flag. Work that sees `cancelled` stops
-//! between steps with [`crate::SequenceError::Interrupted`].
+//! between steps with [`crate::Error::Interrupted`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -36,10 +36,10 @@ impl Progress for AtomicBool {
     }
 }
 
-/// [`crate::SequenceError::Interrupted`] when `progress` says stop.
+/// [`crate::Error::Interrupted`] when `progress` says stop.
 pub fn check(progress: &dyn Progress) -> crate::Result<()> {
     if progress.cancelled() {
-        Err(crate::SequenceError::Interrupted)
+        Err(crate::Error::Interrupted)
     } else {
         Ok(())
     }

@@ -1,9 +1,9 @@
 //! EC-PF and the baselines on short built-in takes.
 
-use ecpf_cli::frames::FrameSelection;
-use ecpf_cli::gait::{Motion, MotionParams, trajectory};
-use ecpf_cli::metrics::joint_error_mm;
-use ecpf_cli::run::{FrameRecord, FrameSink, RunOptions, run_tracker};
+use ecpf::frames::FrameSelection;
+use ecpf::gait::{Motion, MotionParams, trajectory};
+use ecpf::metrics::joint_error_mm;
+use ecpf::run::{FrameRecord, FrameSink, RunOptions, run_tracker};
 
 /// Prints per-frame diagnostics (exemplar error, filter error, confidence) every 10 frames.
 struct Diagnostics {
@@ -12,7 +12,7 @@ struct Diagnostics {
 }
 
 impl FrameSink for Diagnostics {
-    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
         let (number, r, e) = (record.number, record.result, record.error);
         let t = &self.truth[(number - 1) as usize];
         let ex = r
@@ -44,8 +44,8 @@ impl FrameSink for Diagnostics {
         Ok(())
     }
 }
-use ecpf_cli::FrameSource;
-use ecpf_cli::synth::{self, EVALUATION_SEEDS};
+use ecpf::FrameSource;
+use ecpf::synth::{self, EVALUATION_SEEDS};
 use ecpf_core::{BodyModel, Camera, Intrinsics, Pt3, Real};
 use ecpf_vision::{
     ExemplarMatcher, ExemplarSet, FeatureParams, FilterKind, MatchParams, Rasterizer, Tracker,
@@ -145,7 +145,7 @@ fn ecpf_learns_its_joint_prior_from_the_exemplar_poses_and_the_baselines_do_not(
 }
 
 /// The built-in `walk` (take seed 1), its description and its source frames 1 to `last`.
-fn walk_frames(last: i64) -> (synth::SyntheticTake, ecpf_cli::SequenceInfo, Vec<i64>) {
+fn walk_frames(last: i64) -> (synth::SyntheticTake, ecpf::SequenceInfo, Vec<i64>) {
     let take = synth::builtin("walk", 1).unwrap();
     let info = take.info().clone();
     let frames = FrameSelection {
@@ -288,7 +288,7 @@ fn steps_at_times_one_interval_apart_track_as_plain_steps_and_longer_ones_differ
 /// Frame 1 of the built-in walk (seed 1): the take, its body, camera 0's gray image and mask,
 /// and the true state.
 fn walk_frame_one() -> (
-    ecpf_cli::synth::SyntheticTake,
+    ecpf::synth::SyntheticTake,
     BodyModel,
     image::GrayImage,
     image::GrayImage,
@@ -452,7 +452,7 @@ fn ecpf_holds_through_a_drop_and_the_pf_does_not() {
             &frames,
             &[0],
             &mut tracker,
-            &mut ecpf_cli::run::NullSink,
+            &mut ecpf::run::NullSink,
             &RunOptions {
                 smoothing_sigma_s: Some(0.1),
                 ..RunOptions::default()
@@ -497,13 +497,13 @@ struct ExemplarErrors {
 }
 
 impl FrameSink for ExemplarErrors {
-    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf_cli::Result<()> {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
         if let (Some(e), Some(truth), Some(camera)) =
             (&record.result.exemplar, record.truth, &self.camera)
         {
             self.joint_mm
                 .push(joint_error_mm(&e.joints_in_world, truth));
-            let depth = ecpf_cli::metrics::pelvis_depth_error_mm(camera, &e.joints_in_world, truth);
+            let depth = ecpf::metrics::pelvis_depth_error_mm(camera, &e.joints_in_world, truth);
             self.pelvis_depth_mm.extend(depth.map(f64::abs));
         }
         Ok(())
@@ -615,7 +615,7 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
 
 #[test]
 fn oracle_part_names_parse_and_print_back() {
-    use ecpf_cli::run::{oracle_name, parse_oracle};
+    use ecpf::run::{oracle_name, parse_oracle};
     for name in [
         "all",
         "depth",

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use ecpf_cli::SequenceError;
-use ecpf_cli::bvh::{
+use ecpf::Error;
+use ecpf::bvh::{
     Axis, Bvh, BvhImport, CMU_M_PER_UNIT, Channel, JointMap, body_shape_from_bvh, bvh_import,
     bvh_joints, bvh_states, frame_step_for,
 };
@@ -100,7 +100,7 @@ fn expect_error(rel: &str, line: usize, needles: &[&str]) {
     let err = Bvh::load(&path).expect_err(rel);
     let text = err.to_string();
     match &err {
-        SequenceError::Invalid {
+        Error::Invalid {
             path: p, location, ..
         } => {
             assert_eq!(p, &path, "{text}");

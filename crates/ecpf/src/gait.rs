@@ -57,7 +57,7 @@ use ecpf_core::{BodyModel, BodyState, Joint, PI, Real, dof};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 
 /// Number of samples of a [`GaitCurve`]: 0 %, 2 %, …, 100 % of the cycle.
 pub const CURVE_SAMPLES: usize = 51;
@@ -519,7 +519,7 @@ impl MotionParams {
 
     fn validate(&self) -> Result<()> {
         let bad = |name: &'static str, value: Real, expected: &str| -> Result<()> {
-            Err(SequenceError::Argument {
+            Err(Error::Argument {
                 name,
                 value: value.to_string(),
                 expected: expected.to_string(),
@@ -529,7 +529,7 @@ impl MotionParams {
             return bad("fps", self.fps, "a frame rate in (0, 10000] Hz");
         }
         if self.frames == 0 || self.frames > 10_000_000 {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "frames",
                 value: self.frames.to_string(),
                 expected: "1 to 10000000 frames".to_string(),
@@ -740,7 +740,7 @@ fn gait_pose(gait: Gait, phase: Real, scale: Real, arm_swing: Real) -> GaitPose 
 /// The seed varies the gait phase at the first frame, the speed (±5 %), where on the path the
 /// subject starts and which way round it goes (or which way it turns), the arm swing (±15 %)
 /// and, for stop-go, whether the subject walks on faster or slower. The same parameters give the
-/// same trajectory. Invalid parameters are an [`SequenceError::Argument`].
+/// same trajectory. Invalid parameters are an [`Error::Argument`].
 pub fn generate(params: &MotionParams, model: &BodyModel) -> Result<Trajectory> {
     params.validate()?;
     let var = Variation::from_seed(params.seed);

@@ -1,10 +1,10 @@
 //! The paper's frame manipulations: `--frames`, `--drop`, `--every`.
 
-use ecpf_cli::SequenceError;
-use ecpf_cli::frames::{FrameSelection, parse_range};
+use ecpf::Error;
+use ecpf::frames::{FrameSelection, parse_range};
 use proptest::prelude::*;
 
-fn message(e: SequenceError) -> String {
+fn message(e: Error) -> String {
     e.to_string()
 }
 
@@ -30,7 +30,7 @@ fn malformed_ranges_are_refused() {
         assert!(
             matches!(
                 e,
-                SequenceError::Argument {
+                Error::Argument {
                     name: "--frames",
                     ..
                 }
@@ -154,7 +154,7 @@ proptest! {
                     prop_assert!(kept.iter().all(|&n| n >= a && n <= b));
                 }
             }
-            Err(e) => prop_assert!(matches!(e, SequenceError::Argument { .. }), "{}", e),
+            Err(e) => prop_assert!(matches!(e, Error::Argument { .. }), "{}", e),
         }
     }
 }

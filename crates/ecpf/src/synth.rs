@@ -59,7 +59,7 @@ use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 use crate::gait::{self, Motion, MotionParams, mix_seed};
 use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View};
 
@@ -175,7 +175,7 @@ impl SyntheticTake {
         let n = self.states.len();
         let k = number - self.info.frame_start;
         if k < 0 || k >= n as i64 {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "frame",
                 value: number.to_string(),
                 expected: format!(
@@ -267,16 +267,13 @@ impl FrameSource for SyntheticTake {
     }
 
     fn background(&mut self, camera: usize, index: usize) -> Result<DynamicImage> {
-        let slot = self
-            .slots
-            .get(camera)
-            .ok_or_else(|| SequenceError::Argument {
-                name: "camera",
-                value: camera.to_string(),
-                expected: format!("a camera index below {}", self.slots.len()),
-            })?;
+        let slot = self.slots.get(camera).ok_or_else(|| Error::Argument {
+            name: "camera",
+            value: camera.to_string(),
+            expected: format!("a camera index below {}", self.slots.len()),
+        })?;
         if index >= BACKGROUND_FRAMES {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "background index",
                 value: index.to_string(),
                 expected: format!("an index below {BACKGROUND_FRAMES}"),
@@ -302,7 +299,7 @@ impl FrameSource for SyntheticTake {
 }
 
 /// The built-in take `name` (one of [`BUILTIN_TAKES`]) with `seed`. An unknown name is an
-/// [`SequenceError::Argument`] listing the valid ones.
+/// [`Error::Argument`] listing the valid ones.
 pub fn builtin(name: &str, seed: u64) -> Result<SyntheticTake> {
     let motion = match name {
         "walk" => Motion::Walk,
@@ -310,7 +307,7 @@ pub fn builtin(name: &str, seed: u64) -> Result<SyntheticTake> {
         "turn" => Motion::Turn,
         "stopgo" => Motion::StopGo,
         _ => {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "take",
                 value: name.to_string(),
                 expected: format!("one of {}", BUILTIN_TAKES.join(", ")),
@@ -345,21 +342,21 @@ pub fn from_states(
     seed: u64,
 ) -> Result<SyntheticTake> {
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "fps",
             value: fps.to_string(),
             expected: "a positive frame rate".to_string(),
         });
     }
     if states.is_empty() {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "states",
             value: "0 frames".to_string(),
             expected: "at least one body state".to_string(),
         });
     }
     if let Some(k) = states.iter().position(|s| s.iter().any(|v| !v.is_finite())) {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "states",
             value: format!("frame {}", k + 1),
             expected: "finite state values".to_string(),
@@ -402,7 +399,7 @@ pub fn from_states(
         }
         distance *= 1.1;
     }
-    Err(SequenceError::Argument {
+    Err(Error::Argument {
         name: "states",
         value: format!(
             "a motion spanning {:.1} m × {:.1} m × {:.1} m",
@@ -448,7 +445,7 @@ pub fn subject_shape(seed: u64) -> BodyShape {
 }
 
 fn body_model(shape: BodyShape) -> Result<BodyModel> {
-    BodyModel::new(shape).map_err(|e| SequenceError::Argument {
+    BodyModel::new(shape).map_err(|e| Error::Argument {
         name: "body",
         value: e.to_string(),
         expected: "measurements in a human range".to_string(),
@@ -501,7 +498,7 @@ fn rig_cameras(
                 eye,
                 target,
             )
-            .map_err(|source| SequenceError::Core {
+            .map_err(|source| Error::Core {
                 path: format!("<synthetic take {name}>").into(),
                 location: format!("cameras[{k}]"),
                 source,

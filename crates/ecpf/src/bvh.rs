@@ -30,7 +30,7 @@ use std::str::FromStr;
 use ecpf_core::{BodyModel, BodyShape, BodyState, JOINT_COUNT, Joint, Pt3, Real, Rot3, Vec3};
 use nalgebra::Matrix3;
 
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 use crate::source::Joints;
 
 /// Metres per CMU unit: CMU's ASF/AMC lengths are inches × 0.45, so one unit is
@@ -164,8 +164,8 @@ pub struct Bvh {
     frame_lines: Vec<usize>,
 }
 
-fn invalid(path: &Path, line: usize, message: impl Into<String>) -> SequenceError {
-    SequenceError::Invalid {
+fn invalid(path: &Path, line: usize, message: impl Into<String>) -> Error {
+    Error::Invalid {
         path: path.to_path_buf(),
         location: format!("line {line}"),
         message: message.into(),
@@ -686,7 +686,7 @@ impl Bvh {
 
     /// Reads and parses a BVH file.
     pub fn load(path: &Path) -> Result<Bvh> {
-        let text = std::fs::read_to_string(path).map_err(|source| SequenceError::Io {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -935,7 +935,7 @@ impl fmt::Display for Axis {
 }
 
 impl FromStr for Axis {
-    type Err = SequenceError;
+    type Err = Error;
 
     /// Parses `x`, `y`, `z`, `+x`, `-x`, … (case-insensitive).
     fn from_str(s: &str) -> Result<Axis> {
@@ -948,7 +948,7 @@ impl FromStr for Axis {
             "-x" => Ok(Axis::NegX),
             "-y" => Ok(Axis::NegY),
             "-z" => Ok(Axis::NegZ),
-            _ => Err(SequenceError::Argument {
+            _ => Err(Error::Argument {
                 name: "up axis",
                 value: s.to_string(),
                 expected: "one of x, y, z, -x, -y, -z".to_string(),
@@ -1057,7 +1057,7 @@ pub fn bvh_import(bvh: &Bvh, import: &BvhImport, map: &JointMap) -> Result<BvhTa
         None => {
             let k = up_sum.iamax();
             if !(up_sum.iter().all(|v| v.is_finite()) && up_sum[k].abs() > 0.0) {
-                return Err(SequenceError::Invalid {
+                return Err(Error::Invalid {
                     path: path.to_path_buf(),
                     location: "HIERARCHY".to_string(),
                     message: "cannot detect the up axis: the mapped head and ankles coincide; \
@@ -1080,7 +1080,7 @@ pub fn bvh_import(bvh: &Bvh, import: &BvhImport, map: &JointMap) -> Result<BvhTa
     let scale_m_per_unit = match import.scale_m_per_unit {
         Some(s) if s.is_finite() && s > 0.0 => s,
         Some(s) => {
-            return Err(SequenceError::Argument {
+            return Err(Error::Argument {
                 name: "BVH scale",
                 value: s.to_string(),
                 expected: "a positive number of metres per file unit".to_string(),
@@ -1128,7 +1128,7 @@ fn detect_scale(path: &Path, rest_height_units: f64) -> Result<f64> {
     let (lo, hi) = PLAUSIBLE_HEAD_TO_ANKLE_M;
     match best {
         Some((scale, _)) if (lo..=hi).contains(&(rest_height_units * scale)) => Ok(scale),
-        _ => Err(SequenceError::Invalid {
+        _ => Err(Error::Invalid {
             path: path.to_path_buf(),
             location: "HIERARCHY".to_string(),
             message: format!(
@@ -1243,7 +1243,7 @@ pub fn body_shape_from_bvh(bvh: &Bvh, import: &BvhImport, map: &JointMap) -> Res
     } else {
         body_shape_from_joints(&take.joints)
     };
-    shape.validate().map_err(|source| SequenceError::Core {
+    shape.validate().map_err(|source| Error::Core {
         path: bvh.path().to_path_buf(),
         location: "measured body".to_string(),
         source,
@@ -1257,7 +1257,7 @@ pub fn body_shape_from_bvh(bvh: &Bvh, import: &BvhImport, map: &JointMap) -> Res
 /// above the source, is an argument error.
 pub fn frame_step_for(fps_source: f64, fps_target: f64) -> Result<usize> {
     if !(fps_source.is_finite() && fps_source > 0.0) {
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "source fps",
             value: fps_source.to_string(),
             expected: "a positive frame rate in Hz".to_string(),
@@ -1271,7 +1271,7 @@ pub fn frame_step_for(fps_source: f64, fps_target: f64) -> Result<usize> {
         && (ratio - step).abs() <= FPS_RATIO_TOLERANCE * step;
     if !ok {
         let s = fps_source;
-        return Err(SequenceError::Argument {
+        return Err(Error::Argument {
             name: "fps",
             value: fps_target.to_string(),
             expected: format!(
@@ -1539,7 +1539,7 @@ impl JointMap {
     /// the map is resolved.
     pub fn parse(text: &str) -> Result<JointMap> {
         let mut map = JointMap::generic();
-        let bad = |entry: &str, expected: String| SequenceError::Argument {
+        let bad = |entry: &str, expected: String| Error::Argument {
             name: "joint map",
             value: entry.to_string(),
             expected,
@@ -1707,7 +1707,7 @@ impl JointMap {
             sources[j] = format!("mid({}, {})", sources[a.index()], sources[b.index()]);
         }
         if !missing.is_empty() {
-            return Err(SequenceError::Invalid {
+            return Err(Error::Invalid {
                 path: bvh.path().to_path_buf(),
                 location: "HIERARCHY".to_string(),
                 message: format!(

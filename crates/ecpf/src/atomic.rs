@@ -25,7 +25,7 @@ use std::path::{Component, Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 
 /// The file that marks a folder as written by ecpf: `--force` replaces only such folders (or
 /// empty ones).
@@ -39,15 +39,15 @@ static STAGED: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
 /// How many names [`Staging::beside`] tries before giving up (each is taken only when free).
 const NAME_TRIES: u32 = 1000;
 
-fn io_error(path: &Path) -> impl FnOnce(io::Error) -> SequenceError + '_ {
-    move |source| SequenceError::Io {
+fn io_error(path: &Path) -> impl FnOnce(io::Error) -> Error + '_ {
+    move |source| Error::Io {
         path: path.to_path_buf(),
         source,
     }
 }
 
-fn refused(path: &Path, kind: io::ErrorKind, message: String) -> SequenceError {
-    SequenceError::Io {
+fn refused(path: &Path, kind: io::ErrorKind, message: String) -> Error {
+    Error::Io {
         path: path.to_path_buf(),
         source: io::Error::new(kind, message),
     }
@@ -485,7 +485,7 @@ impl AtomicFile {
     /// The writer of the staged file.
     pub fn writer(&mut self) -> Result<&mut BufWriter<fs::File>> {
         let dest = self.staging.dest().to_path_buf();
-        self.writer.as_mut().ok_or_else(|| SequenceError::Io {
+        self.writer.as_mut().ok_or_else(|| Error::Io {
             path: dest,
             source: io::Error::other("the file was already committed"),
         })

@@ -1,14 +1,13 @@
-//! The one error type of the `ecpf_cli` library (sequences, BVH, synthetic takes, metrics).
+//! The one error type of the `ecpf` crate: reading and writing sequence folders, BVH files and
+//! exemplar sets, synthesising takes, and running a tracker over them.
 
 use std::path::PathBuf;
 
-use thiserror::Error;
-
 /// Everything that can go wrong reading, writing or synthesising a sequence. Each variant names
 /// the file and, where there is one, the field or line, and says what was expected.
-#[derive(Debug, Error)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum SequenceError {
+pub enum Error {
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {
@@ -63,5 +62,5 @@ pub enum SequenceError {
     Vision(#[from] ecpf_vision::VisionError),
 }
 
-/// `Result` with [`SequenceError`].
-pub type Result<T, E = SequenceError> = std::result::Result<T, E>;
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,6 +1,6 @@
 //! Metrics on hand-computed cases.
 
-use ecpf_cli::metrics::{
+use ecpf::metrics::{
     ErrorSummary, FrameError, joint_error_mm, pelvis_depth_error_mm, quantile_sorted,
     reprojection_error_px, root_aligned_error_mm,
 };

@@ -2,53 +2,21 @@
 //! files and the cache.
 
 use std::path::PathBuf;
-use std::sync::OnceLock;
 
-use ecpf_cli::SequenceError;
-use ecpf_cli::exemplars::{
-    BuildParams, CMU_EVALUATION_FILE, CacheStatus, Provenance, TrainingTake,
-    anchored_shape_distance, build_exemplar_set, cache_file_name, cached_exemplar_set_in,
-    cached_exemplar_set_with_status, info_text, load_exemplar_set, load_provenance,
-    save_exemplar_set, sidecar_path, training_poses,
+use ecpf::Error;
+use ecpf::exemplars::{
+    BuildParams, CMU_EVALUATION_FILE, CacheStatus, TrainingTake, anchored_shape_distance,
+    build_exemplar_set, cache_file_name, cached_exemplar_set_in, cached_exemplar_set_with_status,
+    info_text, load_exemplar_set, load_provenance, save_exemplar_set, sidecar_path, training_poses,
 };
-use ecpf_cli::gait::Motion;
-use ecpf_cli::synth::{self, EVALUATION_SEEDS};
+use ecpf::gait::Motion;
+use ecpf::synth::{self, EVALUATION_SEEDS};
 use ecpf_core::{BodyModel, BodyState, dof};
-use ecpf_vision::ExemplarSet;
 use rand::SeedableRng;
 use rand::seq::index::sample;
 use rand_chacha::ChaCha8Rng;
 
-/// A set that builds in about a second: 2 takes and their mirror images × 6 poses × 8
-/// headings = 192 candidates.
-fn small_params() -> BuildParams {
-    BuildParams {
-        headings: 8,
-        elevations_deg: vec![10.0],
-        distances_m: vec![5.5],
-        frames_per_motion: 6,
-        motions: vec![
-            TrainingTake {
-                motion: Motion::Walk,
-                seed: 101,
-            },
-            TrainingTake {
-                motion: Motion::Jog,
-                seed: 102,
-            },
-        ],
-        include_cmu: false,
-        target: 24,
-        holdout: 6,
-        ..BuildParams::default()
-    }
-}
-
-/// The set of [`small_params`], built once per test run.
-pub fn small_set() -> &'static (ExemplarSet, Provenance) {
-    static SET: OnceLock<(ExemplarSet, Provenance)> = OnceLock::new();
-    SET.get_or_init(|| build_exemplar_set(&small_params()).unwrap())
-}
+use crate::{small_exemplar_params as small_params, small_exemplar_set as small_set};
 
 /// A fresh, empty temporary folder for one test.
 fn temp_dir(name: &str) -> PathBuf {
@@ -127,7 +95,7 @@ fn training_is_kept_apart_from_evaluation() {
     };
     assert!(matches!(
         build_exemplar_set(&bad),
-        Err(SequenceError::Argument {
+        Err(Error::Argument {
             name: "training seed",
             ..
         })
@@ -244,7 +212,7 @@ fn save_load_round_trip_and_refusals() {
     assert!(sidecar_path(&path).is_file());
 
     match save_exemplar_set(set, provenance, &path, false) {
-        Err(SequenceError::Io { path: p, source }) => {
+        Err(Error::Io { path: p, source }) => {
             assert_eq!(p, path);
             assert_eq!(source.kind(), std::io::ErrorKind::AlreadyExists);
         }
@@ -275,7 +243,7 @@ fn save_load_round_trip_and_refusals() {
     let missing = dir.join("missing.ecpfx");
     assert!(matches!(
         load_exemplar_set(&missing),
-        Err(SequenceError::Io { path, .. }) if path == missing
+        Err(Error::Io { path, .. }) if path == missing
     ));
     assert_eq!(load_provenance(&missing).unwrap(), None);
     std::fs::remove_dir_all(&dir).unwrap();
@@ -286,12 +254,12 @@ fn the_cache_is_written_once_then_loaded() {
     let dir = temp_dir("cache");
     let params = small_params();
     let (first, status) =
-        cached_exemplar_set_with_status(&dir, &params, &ecpf_cli::progress::Silent).unwrap();
+        cached_exemplar_set_with_status(&dir, &params, &ecpf::progress::Silent).unwrap();
     let file = dir.join(cache_file_name(&params).unwrap());
     assert_eq!(status, CacheStatus::Built(file.clone()));
     assert!(file.is_file() && sidecar_path(&file).is_file());
     let (second, status) =
-        cached_exemplar_set_with_status(&dir, &params, &ecpf_cli::progress::Silent).unwrap();
+        cached_exemplar_set_with_status(&dir, &params, &ecpf::progress::Silent).unwrap();
     assert_eq!(status, CacheStatus::Loaded(file.clone()));
     assert_eq!(first.to_bytes(), second.to_bytes());
     assert_eq!(
@@ -319,19 +287,16 @@ fn the_cache_is_written_once_then_loaded() {
     // A corrupted cache file is rebuilt.
     std::fs::write(&file, b"ECPFEXM\0garbage").unwrap();
     let (rebuilt, status) =
-        cached_exemplar_set_with_status(&dir, &params, &ecpf_cli::progress::Silent).unwrap();
+        cached_exemplar_set_with_status(&dir, &params, &ecpf::progress::Silent).unwrap();
     assert_eq!(status, CacheStatus::Built(file.clone()));
     assert_eq!(rebuilt.to_bytes(), first.to_bytes());
 
     // A cache that cannot be written: built in memory.
     let blocked = dir.join("not-a-folder");
     std::fs::write(&blocked, b"").unwrap();
-    let (set, status) = cached_exemplar_set_with_status(
-        &blocked.join("cache"),
-        &params,
-        &ecpf_cli::progress::Silent,
-    )
-    .unwrap();
+    let (set, status) =
+        cached_exemplar_set_with_status(&blocked.join("cache"), &params, &ecpf::progress::Silent)
+            .unwrap();
     assert!(
         matches!(status, CacheStatus::BuiltUncached(_)),
         "{status:?}"

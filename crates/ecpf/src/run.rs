@@ -15,7 +15,7 @@ use ecpf_vision::{
 use image::{DynamicImage, GrayImage};
 use serde::Serialize;
 
-use crate::error::{Result, SequenceError};
+use crate::error::{Error, Result};
 use crate::metrics::{ErrorSummary, FrameError};
 use crate::source::{Frame, FrameSource, Joints};
 
@@ -362,7 +362,7 @@ fn smooth_run(
     let states: Vec<BodyState> = trajectory.iter().map(|p| p.state).collect();
     let starts: Vec<bool> = trajectory.iter().map(|p| p.initialized).collect();
     let smoothed = smooth_trajectory(model.state_space(), &times_s, &states, &starts, sigma_s)
-        .map_err(|e| SequenceError::Argument {
+        .map_err(|e| Error::Argument {
             name: "smoothing",
             value: sigma_s.to_string(),
             expected: e.to_string(),
@@ -453,7 +453,7 @@ fn track_frames(
     state: &mut RunState,
 ) -> Result<()> {
     let info = source.info().clone();
-    let first = *frames.first().ok_or_else(|| SequenceError::Argument {
+    let first = *frames.first().ok_or_else(|| Error::Argument {
         name: "frames",
         value: "none".to_string(),
         expected: "at least one frame to track".to_string(),
@@ -461,13 +461,11 @@ fn track_frames(
     let eval_cameras = scored_cameras(&info, cameras);
     match options.init {
         InitMode::GroundTruth => {
-            let joints = source
-                .ground_truth(first)?
-                .ok_or_else(|| SequenceError::Argument {
-                    name: "--init",
-                    value: "gt".to_string(),
-                    expected: format!("a take with ground truth for its first frame ({first})"),
-                })?;
+            let joints = source.ground_truth(first)?.ok_or_else(|| Error::Argument {
+                name: "--init",
+                value: "gt".to_string(),
+                expected: format!("a take with ground truth for its first frame ({first})"),
+            })?;
             let state = tracker_model_ik(tracker, &joints, "--init", "gt")?;
             tracker.initialize(&state)?;
         }
@@ -522,7 +520,7 @@ fn track_frames(
         if let Some(parts) = options.oracle {
             let joints = source
                 .ground_truth(number)?
-                .ok_or_else(|| SequenceError::Argument {
+                .ok_or_else(|| Error::Argument {
                     name: "--oracle",
                     value: oracle_name(&parts),
                     expected: format!(
@@ -601,7 +599,7 @@ fn tracker_model_ik(
     tracker
         .model()
         .inverse_kinematics(joints, &BodyState::zeros())
-        .ok_or_else(|| SequenceError::Argument {
+        .ok_or_else(|| Error::Argument {
             name: option,
             value: value.to_string(),
             expected: "ground-truth joints that are not degenerate".to_string(),
