@@ -95,10 +95,15 @@ fn exemplar_set(base: &ExemplarSet, count: usize) -> ExemplarSet {
     ExemplarSet::new(*base.params(), exemplars).unwrap()
 }
 
-fn bench_exemplar_estimate(c: &mut Criterion) {
-    let base = ecpf::exemplars::default_exemplar_set(&ecpf::progress::Silent)
+/// The default exemplar set, as `ecpf run` uses it (built in seconds).
+fn default_set() -> ExemplarSet {
+    ecpf::exemplars::build_exemplar_set(&ecpf::exemplars::BuildParams::default(), &ecpf::Silent)
         .unwrap()
-        .0;
+        .0
+}
+
+fn bench_exemplar_estimate(c: &mut Criterion) {
+    let base = default_set();
     let model = BodyModel::default();
     let (camera, frames) = frames(&model, (644, 484), 16);
     let mut g = c.benchmark_group("exemplar_estimate");
@@ -153,9 +158,7 @@ fn bench_exemplar_estimate(c: &mut Criterion) {
 }
 
 fn bench_ecpf_step(c: &mut Criterion) {
-    let base = ecpf::exemplars::default_exemplar_set(&ecpf::progress::Silent)
-        .unwrap()
-        .0;
+    let base = default_set();
     let model = BodyModel::default();
     let mut g = c.benchmark_group("ecpf_step");
     g.sample_size(10);

@@ -871,8 +871,8 @@ fn interrupted_run(moment: Moment, signal: &str) {
     }
     let mut run = Running::start(&args, &dir.join("cache"));
     run.wait_for(match moment {
-        Moment::Loading => "rendering",
-        Moment::Tracking => "frames/s",
+        Moment::Loading => "describing",
+        Moment::Tracking => " of 480)",
         Moment::Writing => "writing the outputs",
     });
     run.signal(signal);
@@ -943,7 +943,7 @@ fn a_second_ctrl_c_leaves_no_temporary_file() {
         ],
         &dir.join("cache"),
     );
-    run.wait_for("frames/s");
+    run.wait_for(" of 480)");
     run.signal("INT");
     run.signal("INT");
     let (code, stderr) = run.finish();
@@ -980,5 +980,106 @@ fn the_text_report_states_the_particles_and_their_effective_sample_size() {
     assert!(
         text.lines().any(|l| l == line),
         "no line `{line}` in:\n{text}"
+    );
+}
+
+#[test]
+fn a_take_without_ground_truth_says_so_instead_of_n_a() {
+    let scratch = crate::Scratch::new("no-gt");
+    let seq = scratch.path().join("seq");
+    run_ok(&[
+        "synth",
+        "--seq",
+        "walk",
+        "--frames",
+        "1..6",
+        "--out",
+        seq.to_str().unwrap(),
+    ]);
+    let manifest = seq.join("sequence.json");
+    let mut value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    value.as_object_mut().unwrap().remove("ground_truth");
+    std::fs::write(&manifest, value.to_string()).unwrap();
+    let out = run_ok(&[
+        "run",
+        "--input",
+        seq.to_str().unwrap(),
+        "--filter",
+        "pf",
+        "--particles",
+        "40",
+        "--quiet",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("not scored, the take has no ground truth"),
+        "{text}"
+    );
+    assert!(!text.contains("n/a"), "{text}");
+}
+
+/// The default set of one commit is the same whatever the working folder and wherever the
+/// binary lies (an installed copy): its training data is compiled in, no path is looked up.
+#[test]
+fn the_exemplar_set_does_not_depend_on_the_working_folder_or_the_binary_s_place() {
+    let scratch = crate::Scratch::new("same-set");
+    let dir = scratch.path();
+    let installed = dir.join("bin/ecpf");
+    std::fs::create_dir_all(installed.parent().unwrap()).unwrap();
+    std::fs::copy(env!("CARGO_BIN_EXE_ecpf"), &installed).unwrap();
+    let mut outputs = Vec::new();
+    for (k, (binary, cwd)) in [
+        (
+            std::path::PathBuf::from(env!("CARGO_BIN_EXE_ecpf")),
+            dir.to_path_buf(),
+        ),
+        (installed.clone(), std::env::temp_dir()),
+        (installed, dir.join("bin")),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = dir.join(format!("set{k}.ecpfx"));
+        let result = Command::new(&binary)
+            .current_dir(&cwd)
+            .env_remove("ECPF_SHARED_DIR")
+            .args([
+                "exemplars",
+                "build",
+                "--target",
+                "40",
+                "--headings",
+                "4",
+                "--frames-per-motion",
+                "2",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        let provenance: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(ecpf::exemplars::sidecar_path(&out)).unwrap(),
+        )
+        .unwrap();
+        outputs.push((
+            std::fs::read(&out).unwrap(),
+            provenance["params_hash"].clone(),
+        ));
+    }
+    assert!(outputs.windows(2).all(|w| w[0] == w[1]));
+    // The CMU training walks are in it, from the binary itself.
+    let provenance: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(ecpf::exemplars::sidecar_path(&dir.join("set0.ecpfx"))).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        provenance["takes"].to_string().contains("cmu 131_01"),
+        "{provenance}"
     );
 }

@@ -84,5 +84,5 @@ pub fn small_exemplar_params() -> BuildParams {
 /// The set of [`small_exemplar_params`], built once per test binary.
 pub fn small_exemplar_set() -> &'static (ExemplarSet, Provenance) {
     static SET: OnceLock<(ExemplarSet, Provenance)> = OnceLock::new();
-    SET.get_or_init(|| build_exemplar_set(&small_exemplar_params()).unwrap())
+    SET.get_or_init(|| build_exemplar_set(&small_exemplar_params(), &ecpf::Silent).unwrap())
 }

@@ -1,20 +1,18 @@
-//! Exemplar sets: deterministic builds, training kept apart from evaluation, k-medoids pruning,
-//! files and the cache.
+//! Exemplar sets: deterministic builds, training kept apart from evaluation, the selection,
+//! files and a cache that can be trusted.
 
 use std::path::PathBuf;
 
-use ecpf::Error;
 use ecpf::exemplars::{
-    BuildParams, CMU_EVALUATION_FILE, CacheStatus, TrainingTake, anchored_shape_distance,
-    build_exemplar_set, cache_file_name, cached_exemplar_set_in, cached_exemplar_set_with_status,
-    info_text, load_exemplar_set, load_provenance, save_exemplar_set, sidecar_path, training_poses,
+    BUILDER_VERSION, BuildParams, CANONICAL_DIGESTS, CMU_EVALUATION_FILE, CacheStatus,
+    TrainingTake, build_exemplar_set, cache_file_name, cached_exemplar_set, canonical_exemplars,
+    fnv1a64, info_text, load_exemplar_set, load_provenance, save_exemplar_set, sidecar_path,
 };
 use ecpf::gait::Motion;
 use ecpf::synth::{self, EVALUATION_SEEDS};
+use ecpf::training::{TrainingOptions, training_poses};
+use ecpf::{Error, Silent};
 use ecpf_core::{BodyModel, BodyState, dof};
-use rand::SeedableRng;
-use rand::seq::index::sample;
-use rand_chacha::ChaCha8Rng;
 
 use crate::{small_exemplar_params as small_params, small_exemplar_set as small_set};
 
@@ -29,18 +27,20 @@ fn temp_dir(name: &str) -> PathBuf {
 #[test]
 fn building_twice_gives_identical_bytes() {
     let (set, provenance) = small_set();
-    // Again, on one thread: the parallel render and distance matrix do not change the result.
+    // Again, on one thread: the parallel description, selection and rendering do not change
+    // the result.
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .unwrap();
     let (again, provenance_again) = pool
-        .install(|| build_exemplar_set(&small_params()))
+        .install(|| build_exemplar_set(&small_params(), &Silent))
         .unwrap();
     assert_eq!(set.to_bytes(), again.to_bytes());
     assert_eq!(provenance, &provenance_again);
-    assert_eq!(provenance.kept, 24);
-    assert_eq!(provenance.candidates + provenance.rejected, 192);
+    assert_eq!(provenance.kept + provenance.rejected, 24);
+    // 2 takes and their mirror images × 6 poses × 8 headings × 1 elevation.
+    assert_eq!(provenance.candidates, 192);
     // Views: the camera's elevation above the pelvis and its distance.
     for e in set.exemplars() {
         let elevation = e.view.elevation_rad.to_degrees();
@@ -51,6 +51,27 @@ fn building_twice_gives_identical_bytes() {
             "{}",
             e.source
         );
+    }
+}
+
+/// The canonical exemplars' bytes change only with [`BUILDER_VERSION`]: a change to the
+/// rendering, the features or the import of the training data that changes them must bump the
+/// version (so that caches are rebuilt) and add its digest to `CANONICAL_DIGESTS`.
+#[test]
+fn canonical_exemplars_change_only_with_the_builder_version() {
+    let digest = fnv1a64(&canonical_exemplars().unwrap().to_bytes());
+    let (version, pinned) = *CANONICAL_DIGESTS.last().unwrap();
+    assert_eq!(
+        version, BUILDER_VERSION,
+        "the last row of CANONICAL_DIGESTS is not the builder's"
+    );
+    assert_eq!(
+        pinned, digest,
+        "the canonical exemplars' bytes changed (digest {digest:#018x}) but BUILDER_VERSION \
+         is still {BUILDER_VERSION}: bump it and add a row to CANONICAL_DIGESTS"
+    );
+    for w in CANONICAL_DIGESTS.windows(2) {
+        assert!(w[0].0 < w[1].0 && w[0].1 != w[1].1, "{w:?}");
     }
 }
 
@@ -94,23 +115,26 @@ fn training_is_kept_apart_from_evaluation() {
         ..small_params()
     };
     assert!(matches!(
-        build_exemplar_set(&bad),
+        build_exemplar_set(&bad, &Silent),
         Err(Error::Argument {
             name: "training seed",
             ..
         })
     ));
 
-    let poses = training_poses(&BuildParams::default()).unwrap();
+    let (training, held) = training_poses(&TrainingOptions::default(), 200).unwrap();
+    let poses = &training.poses;
     assert!(poses.len() >= 96, "{}", poses.len());
     let stem = CMU_EVALUATION_FILE.trim_end_matches(".bvh");
-    for p in &poses {
-        assert!(
-            p.seed.is_none_or(|s| !EVALUATION_SEEDS.contains(&s)),
-            "{}",
-            p.take
-        );
-        assert!(!p.take.contains(stem), "{}", p.take);
+    for p in poses.iter().chain(&held.poses) {
+        for s in EVALUATION_SEEDS {
+            assert!(!p.label.contains(&format!("seed {s} ")), "{}", p.label);
+        }
+        assert!(!p.label.contains(stem), "{}", p.label);
+    }
+    // The held-out poses are other frames than the training poses.
+    for h in &held.poses {
+        assert!(poses.iter().all(|p| p.label != h.label), "{}", h.label);
     }
     let mut closest = (f64::INFINITY, String::new());
     for s in EVALUATION_SEEDS {
@@ -124,11 +148,11 @@ fn training_is_kept_apart_from_evaluation() {
             .map(|e| pose_distance_mm(model, &copied, e))
             .fold(f64::INFINITY, f64::min);
         assert!(control < 1e-6, "{control}");
-        for p in &poses {
+        for p in poses {
             for e in take.states() {
                 let d = pose_distance_mm(model, &p.state, e);
                 if d < closest.0 {
-                    closest = (d, format!("{} frame {} vs walk seed {s}", p.take, p.frame));
+                    closest = (d, format!("{} vs walk seed {s}", p.label));
                 }
             }
         }
@@ -141,9 +165,8 @@ fn training_is_kept_apart_from_evaluation() {
 }
 
 #[test]
-fn k_medoids_keeps_target_distinct_exemplars_that_cover_the_candidates() {
+fn the_selection_keeps_distinct_exemplars_and_more_cover_better() {
     let (set, provenance) = small_set();
-    assert_eq!(set.len(), 24);
     let ex = set.exemplars();
     for (i, a) in ex.iter().enumerate() {
         for b in &ex[i + 1..] {
@@ -151,53 +174,28 @@ fn k_medoids_keeps_target_distinct_exemplars_that_cover_the_candidates() {
             assert_ne!(a.points, b.points, "{} and {}", a.source, b.source);
         }
     }
-    let km = &provenance.kmedoids;
-    assert!(km.mean_distance <= km.initial_mean_distance, "{km:?}");
-    assert!(km.passes >= 1);
-
-    // The medoids cover the candidates better than random subsets of the same size.
-    let all = build_exemplar_set(&BuildParams {
-        target: 1000,
-        holdout: 0,
-        ..small_params()
-    })
+    // Every candidate lies within the covering radius, and a larger set covers better.
+    assert!(provenance.mean_offset_mm <= provenance.max_offset_mm);
+    let larger = build_exemplar_set(
+        &BuildParams {
+            target: 96,
+            ..small_params()
+        },
+        &Silent,
+    )
     .unwrap()
-    .0;
-    let candidates = all.exemplars();
-    assert_eq!(candidates.len(), 192);
-    let objective = |kept: &[&ecpf_vision::Exemplar]| {
-        candidates
-            .iter()
-            .map(|c| {
-                kept.iter()
-                    .map(|k| anchored_shape_distance(&c.points, &k.points))
-                    .fold(f64::INFINITY, f64::min)
-            })
-            .sum::<f64>()
-            / candidates.len() as f64
-    };
-    let medoids: Vec<_> = ex.iter().collect();
-    let ours = objective(&medoids);
-    assert!((ours - km.mean_distance).abs() < 1e-6, "{ours} vs {km:?}");
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    for _ in 0..5 {
-        let subset: Vec<_> = sample(&mut rng, candidates.len(), 24)
-            .into_iter()
-            .map(|i| &candidates[i])
-            .collect();
-        let random = objective(&subset);
-        assert!(ours < random, "medoids {ours} vs random {random}");
-    }
-
-    // Held-out renders are nearly as close to a medoid as to the nearest candidate, and much
-    // closer than to a typical exemplar.
-    let c = provenance.coverage.as_ref().unwrap();
-    assert_eq!(c.holdout, 6);
-    for s in [&c.anchored, &c.shortlist] {
-        assert!(s.mean_to_candidate <= s.mean_to_medoid + 1e-12, "{s:?}");
-        assert!(s.mean_to_medoid < 2.5 * s.mean_to_candidate, "{s:?}");
-        assert!(s.mean_to_medoid < 0.75 * s.typical, "{s:?}");
-    }
+    .1;
+    assert!(
+        larger.mean_offset_mm < provenance.mean_offset_mm,
+        "{} vs {}",
+        larger.mean_offset_mm,
+        provenance.mean_offset_mm
+    );
+    // Held-out poses (frames between the training ones, half-way between two headings) lie
+    // near the set: a few centimetres of joint offset, not the tens a random pose would.
+    assert_eq!(provenance.holdout, 6);
+    let held = provenance.holdout_mean_offset_mm.unwrap();
+    assert!(held > 0.0 && held < 150.0, "{held} mm");
 }
 
 #[test]
@@ -250,53 +248,71 @@ fn save_load_round_trip_and_refusals() {
 }
 
 #[test]
-fn the_cache_is_written_once_then_loaded() {
+fn the_cache_is_written_once_then_loaded_and_rebuilt_when_it_cannot_be_trusted() {
     let dir = temp_dir("cache");
     let params = small_params();
-    let (first, status) =
-        cached_exemplar_set_with_status(&dir, &params, &ecpf::progress::Silent).unwrap();
-    let file = dir.join(cache_file_name(&params).unwrap());
+    let (first, status) = cached_exemplar_set(&dir, &params, &Silent).unwrap();
+    let file = dir.join(cache_file_name(&params));
     assert_eq!(status, CacheStatus::Built(file.clone()));
     assert!(file.is_file() && sidecar_path(&file).is_file());
-    let (second, status) =
-        cached_exemplar_set_with_status(&dir, &params, &ecpf::progress::Silent).unwrap();
+    let (second, status) = cached_exemplar_set(&dir, &params, &Silent).unwrap();
     assert_eq!(status, CacheStatus::Loaded(file.clone()));
     assert_eq!(first.to_bytes(), second.to_bytes());
-    assert_eq!(
-        cached_exemplar_set_in(&dir, &params).unwrap().to_bytes(),
-        first.to_bytes()
-    );
 
     // Other parameters, another file; the file name carries the format version.
     let other = BuildParams {
         target: 23,
         ..params.clone()
     };
-    let name = cache_file_name(&other).unwrap();
-    assert_ne!(name, cache_file_name(&params).unwrap());
+    let name = cache_file_name(&other);
+    assert_ne!(name, cache_file_name(&params));
     assert!(name.contains("-v1-"), "{name}");
     let unmirrored = BuildParams {
         mirror: false,
         ..params.clone()
     };
-    assert_ne!(
-        cache_file_name(&unmirrored).unwrap(),
-        cache_file_name(&params).unwrap()
-    );
+    assert_ne!(cache_file_name(&unmirrored), cache_file_name(&params));
+    let with_cmu = BuildParams {
+        include_cmu: true,
+        ..params.clone()
+    };
+    assert_ne!(cache_file_name(&with_cmu), cache_file_name(&params));
 
-    // A corrupted cache file is rebuilt.
-    std::fs::write(&file, b"ECPFEXM\0garbage").unwrap();
-    let (rebuilt, status) =
-        cached_exemplar_set_with_status(&dir, &params, &ecpf::progress::Silent).unwrap();
-    assert_eq!(status, CacheStatus::Built(file.clone()));
+    // A valid set under the name whose provenance names another key: rebuilt, with the reason.
+    let (stranger, stranger_provenance) = build_exemplar_set(&other, &Silent).unwrap();
+    save_exemplar_set(&stranger, &stranger_provenance, &file, true).unwrap();
+    let (rebuilt, status) = cached_exemplar_set(&dir, &params, &Silent).unwrap();
+    match &status {
+        CacheStatus::Rebuilt { path, reason } => {
+            assert_eq!(path, &file);
+            assert!(reason.contains("key"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
     assert_eq!(rebuilt.to_bytes(), first.to_bytes());
+    // A file whose bytes are not the ones its provenance names: rebuilt.
+    let mut bytes = std::fs::read(&file).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&file, &bytes).unwrap();
+    let (_, status) = cached_exemplar_set(&dir, &params, &Silent).unwrap();
+    assert!(
+        matches!(&status, CacheStatus::Rebuilt { reason, .. } if reason.contains("digest")),
+        "{status:?}"
+    );
+    // A file without its sidecar, and garbage: rebuilt.
+    std::fs::remove_file(sidecar_path(&file)).unwrap();
+    let (_, status) = cached_exemplar_set(&dir, &params, &Silent).unwrap();
+    assert!(matches!(status, CacheStatus::Rebuilt { .. }), "{status:?}");
+    std::fs::write(&file, b"ECPFEXM\0garbage").unwrap();
+    let (again, status) = cached_exemplar_set(&dir, &params, &Silent).unwrap();
+    assert!(matches!(status, CacheStatus::Rebuilt { .. }), "{status:?}");
+    assert_eq!(again.to_bytes(), first.to_bytes());
 
     // A cache that cannot be written: built in memory.
     let blocked = dir.join("not-a-folder");
     std::fs::write(&blocked, b"").unwrap();
-    let (set, status) =
-        cached_exemplar_set_with_status(&blocked.join("cache"), &params, &ecpf::progress::Silent)
-            .unwrap();
+    let (set, status) = cached_exemplar_set(&blocked.join("cache"), &params, &Silent).unwrap();
     assert!(
         matches!(status, CacheStatus::BuiltUncached(_)),
         "{status:?}"
@@ -317,6 +333,7 @@ fn info_text_summarises_the_set() {
         "walk seed 101 mirrored:",
         "provenance:",
         "\"candidates\": 192",
+        "\"builder_version\"",
     ] {
         assert!(text.contains(needle), "{needle} missing from\n{text}");
     }
@@ -325,19 +342,16 @@ fn info_text_summarises_the_set() {
     assert!(!bare.contains("provenance"), "{bare}");
 }
 
-/// The default set (about 7 minutes in release): 3 600 medoids of every heading, with coverage.
-/// Run with `--ignored`; prints the build time and the provenance.
+/// The default set builds in seconds, keeps its 3 600 exemplars and covers held-out poses
+/// of the training takes within a few centimetres.
 #[test]
-#[ignore = "builds the default set (about 7 minutes in release)"]
-fn the_default_set_builds_with_3600_exemplars() {
+fn the_default_set_builds_in_seconds_with_3600_exemplars() {
     let start = std::time::Instant::now();
-    let (set, provenance) = build_exemplar_set(&BuildParams::default()).unwrap();
+    let (set, provenance) = build_exemplar_set(&BuildParams::default(), &Silent).unwrap();
     eprintln!("built in {:.1?}", start.elapsed());
     eprintln!("{}", info_text(&set, Some(&provenance)));
-    assert_eq!(set.len(), 3600);
-    let c = provenance.coverage.as_ref().unwrap();
-    assert!(
-        c.anchored.mean_to_medoid < 0.75 * c.anchored.typical,
-        "{c:?}"
-    );
+    assert_eq!(set.len() + provenance.rejected, 3600);
+    assert!(provenance.rejected < 36, "{}", provenance.rejected);
+    let held = provenance.holdout_mean_offset_mm.unwrap();
+    assert!(held < 60.0, "{held} mm");
 }

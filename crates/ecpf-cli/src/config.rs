@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use ecpf_vision::{MatchParams, TrackerConfig, VisionError};
+use ecpf_vision::{MatchParams, SilhouetteParams, TrackerConfig, VisionError};
 use serde::{Deserialize, Serialize};
 
 use ecpf::{Error, Result};
@@ -22,6 +22,8 @@ pub struct ConfigFile {
     pub tracker: TrackerConfig,
     /// The exemplar matching: shortlist, outlier cost, transfer.
     pub matching: MatchParams,
+    /// The silhouettes of takes without masks: the background model and the clean-up.
+    pub silhouettes: SilhouetteParams,
 }
 
 /// Copies every key of `file` into `base`, descending into tables that both have.
@@ -116,6 +118,18 @@ impl ConfigFile {
             }
         };
         self.tracker.validate().map_err(invalid)?;
+        self.silhouettes.validate().map_err(|e| match invalid(e) {
+            Error::Invalid {
+                path,
+                location,
+                message,
+            } => Error::Invalid {
+                path,
+                location: format!("silhouettes.{location}"),
+                message,
+            },
+            other => other,
+        })?;
         let m = &self.matching;
         let bad = |name: &str, value: String, expected: &str| Error::Invalid {
             path: path.to_path_buf(),

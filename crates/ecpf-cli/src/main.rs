@@ -305,6 +305,14 @@ enum ExemplarsCommand {
         /// Poses sampled evenly over each training take [default: the built-in set's].
         #[arg(long)]
         frames_per_motion: Option<usize>,
+        /// Weight of the joints' depth offsets against their image offsets when views are
+        /// compared [default: the built-in set's].
+        #[arg(long)]
+        depth_weight: Option<f64>,
+        /// Passes of Voronoi iteration after the farthest-point choice [default: the
+        /// built-in set's].
+        #[arg(long)]
+        refine_passes: Option<usize>,
     },
     /// Describe an exemplar set file.
     Info {
@@ -551,43 +559,83 @@ impl Setup {
 }
 
 fn load_exemplars(path: Option<&Path>, quiet: bool) -> anyhow::Result<Arc<ExemplarSet>> {
-    match path {
-        Some(path) => Ok(Arc::new(
+    use ecpf::exemplars::{BuildParams, CacheStatus, build_exemplar_set, cached_exemplar_set};
+    if let Some(path) = path {
+        return Ok(Arc::new(
             ecpf::exemplars::load_exemplar_set(path).map_err(bad)?,
-        )),
-        None => {
-            let reporter = WorkProgress::new(stop_flag(), quiet);
-            if !quiet {
-                announce_default_set();
+        ));
+    }
+    let params = BuildParams::default();
+    let reporter = WorkProgress::new(stop_flag(), quiet);
+    let started = std::time::Instant::now();
+    let dir = default_cache_dir();
+    let (set, status) = match &dir {
+        Some(dir) => {
+            let path = dir.join(ecpf::exemplars::cache_file_name(&params));
+            if !quiet && !path.exists() {
+                eprintln!(
+                    "building the default exemplar set (first use, about half a minute; it is \
+                     cached for later runs in {})",
+                    path.display()
+                );
             }
-            let (set, status) = ecpf::exemplars::default_exemplar_set(&reporter)?;
-            reporter.done();
-            if !quiet && let ecpf::exemplars::CacheStatus::BuiltUncached(why) = &status {
+            cached_exemplar_set(dir, &params, &reporter)?
+        }
+        None => {
+            if !quiet {
+                eprintln!(
+                    "building the default exemplar set (about half a minute; set \
+                     ECPF_CACHE_DIR to keep it for later runs)"
+                );
+            }
+            let (set, _) = build_exemplar_set(&params, &reporter)?;
+            (
+                set,
+                CacheStatus::BuiltUncached("no cache folder".to_string()),
+            )
+        }
+    };
+    reporter.done();
+    if !quiet {
+        let took = started.elapsed().as_secs_f64();
+        match &status {
+            CacheStatus::Loaded(_) => {}
+            CacheStatus::Built(path) => {
+                eprintln!(
+                    "built {} exemplars in {took:.1} s, cached in {}",
+                    set.len(),
+                    path.display()
+                );
+            }
+            CacheStatus::Rebuilt { path, reason } => eprintln!(
+                "rebuilt the cached exemplar set {} in {took:.1} s: the old file could not be trusted ({reason})",
+                path.display()
+            ),
+            CacheStatus::BuiltUncached(why) if dir.is_some() => {
                 eprintln!("note: the exemplar set was built but not cached ({why})");
             }
-            Ok(Arc::new(set))
+            CacheStatus::BuiltUncached(_) => {}
         }
     }
+    Ok(Arc::new(set))
 }
 
-/// Says on stderr, before the default set loads, whether it is built now (first use) and
-/// where it is cached.
-fn announce_default_set() {
-    let params = ecpf::exemplars::BuildParams::default();
-    let cached = ecpf::exemplars::default_cache_dir().and_then(|dir| {
-        let name = ecpf::exemplars::cache_file_name(&params).ok()?;
-        Some(dir.join(name))
-    });
-    match cached {
-        Some(path) if path.is_file() => {}
-        Some(path) => eprintln!(
-            "building the default exemplar set (first use; it is cached for later runs in {})",
-            path.display()
-        ),
-        None => eprintln!(
-            "building the default exemplar set (no cache folder: set ECPF_CACHE_DIR to keep it)"
-        ),
-    }
+/// The per-user cache folder of exemplar sets: `$ECPF_CACHE_DIR`, else `$XDG_CACHE_HOME/ecpf`
+/// (an absolute path only, as the XDG specification asks), else `$HOME/.cache/ecpf`; `None`
+/// when none is set.
+fn default_cache_dir() -> Option<PathBuf> {
+    let non_empty = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    non_empty("ECPF_CACHE_DIR")
+        .or_else(|| {
+            non_empty("XDG_CACHE_HOME")
+                .filter(|p| p.is_absolute())
+                .map(|p| p.join("ecpf"))
+        })
+        .or_else(|| non_empty("HOME").map(|h| h.join(".cache/ecpf")))
 }
 
 /// Whether `e` is the library's [`Error::Interrupted`] (a stop request, Ctrl-C).
@@ -666,8 +714,12 @@ impl FrameSink for RunProgress {
             self.error_sum += e;
             self.error_count += 1;
         }
+        if self.done == 0 {
+            // The clock starts with the first frame, after the exemplars have loaded.
+            self.start = std::time::Instant::now();
+        }
         self.done += 1;
-        let fps = self.done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        let fps = (self.done - 1) as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
         let error = if self.error_count > 0 {
             format!(
                 ", mean error {:.0} mm",
@@ -686,10 +738,22 @@ impl FrameSink for RunProgress {
                     .last_line
                     .is_none_or(|t| t.elapsed().as_secs_f64() >= PROGRESS_LINE_EVERY_S);
                 if due {
-                    let left_s = (self.total - self.done) as f64 / fps.max(1e-9);
+                    let left = if self.done > 1 {
+                        let left_s = (self.total - self.done) as f64 / fps.max(1e-9);
+                        format!(", about {left_s:.0} s left")
+                    } else {
+                        String::new()
+                    };
                     eprintln!(
-                        "frame {} ({} of {}), {fps:.1} frames/s{error}, about {left_s:.0} s left",
-                        record.number, self.done, self.total
+                        "frame {} ({} of {}){}{error}{left}",
+                        record.number,
+                        self.done,
+                        self.total,
+                        if self.done > 1 {
+                            format!(", {fps:.1} frames/s")
+                        } else {
+                            String::new()
+                        }
                     );
                     self.last_line = Some(std::time::Instant::now());
                 }
@@ -755,7 +819,7 @@ impl WorkProgress {
     }
 }
 
-impl ecpf::progress::Progress for WorkProgress {
+impl ecpf::Progress for WorkProgress {
     fn stage(&self, what: &str, total: usize) {
         if self.quiet {
             return;
@@ -1017,11 +1081,10 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         ),
         None => None,
     };
-    let start = std::time::Instant::now();
     let mut both = OutputsThenResults {
         sinks: &mut sinks,
         results: results.as_mut(),
-        start,
+        start: std::time::Instant::now(),
         quiet: args.quiet,
     };
     let exemplars = if setup.needs_exemplars(filter) {
@@ -1041,11 +1104,15 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         None
     };
     let mut tracker = setup.tracker(&tracker_config, &cameras, exemplars.as_ref())?;
+    // The speed is the run's, without the exemplar set's loading.
+    let start = std::time::Instant::now();
+    both.start = start;
     let summary = {
         let options = RunOptions {
             init: setup.init,
             smoothing_sigma_s,
             stop: Some(stop),
+            silhouettes: setup.config.silhouettes,
             oracle,
         };
         run_tracker(
@@ -1158,13 +1225,17 @@ fn print_report(report: &RunReport, timing: &Timing, take_cameras: usize) {
             "oracle: the exemplar estimate's {oracle} from the ground truth (a diagnosis: these figures are ceilings, not results)"
         );
     }
-    println!(
-        "error: mean {}, median {}, max {} ({} frames without ground truth)",
-        mm(report.error.mean_error_mm),
-        mm(report.error.median_error_mm),
-        mm(report.error.max_error_mm),
-        report.skipped_frames
-    );
+    if report.error.mean_error_mm.is_none() && report.skipped_frames == report.frames {
+        println!("error: not scored, the take has no ground truth");
+    } else {
+        println!(
+            "error: mean {}, median {}, max {} ({} frames without ground truth)",
+            mm(report.error.mean_error_mm),
+            mm(report.error.median_error_mm),
+            mm(report.error.max_error_mm),
+            report.skipped_frames
+        );
+    }
     let parts = |e: &ErrorFigures| {
         println!(
             "  posture (pelvises aligned): mean {}; pelvis along camera 0's line of sight: mean {} off",
@@ -1329,6 +1400,7 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
                 init: setup.init,
                 smoothing_sigma_s,
                 stop: Some(stop),
+                silhouettes: setup.config.silhouettes,
                 oracle: None,
             };
             let summary = run_tracker(
@@ -1540,7 +1612,7 @@ fn config_command() -> anyhow::Result<ExitCode> {
 
 fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
     use ecpf::exemplars::{
-        BuildParams, build_exemplar_set_with, info_text, load_exemplar_set, load_provenance,
+        BuildParams, build_exemplar_set, info_text, load_exemplar_set, load_provenance,
         save_exemplar_set,
     };
     match command {
@@ -1550,9 +1622,13 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
             target,
             headings,
             frames_per_motion,
+            depth_weight,
+            refine_passes,
         } => {
             let default = BuildParams::default();
             let params = BuildParams {
+                depth_weight: depth_weight.unwrap_or(default.depth_weight),
+                refine_passes: refine_passes.unwrap_or(default.refine_passes),
                 target: target.unwrap_or(default.target),
                 headings: headings.unwrap_or(default.headings),
                 frames_per_motion: frames_per_motion.unwrap_or(default.frames_per_motion),
@@ -1562,7 +1638,7 @@ fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
             ecpf::atomic::check_writable(out).map_err(output_error)?;
             let reporter = WorkProgress::new(stop_flag(), false);
             let started = std::time::Instant::now();
-            let (set, provenance) = match build_exemplar_set_with(&params, &reporter) {
+            let (set, provenance) = match build_exemplar_set(&params, &reporter) {
                 Ok(built) => built,
                 Err(Error::Interrupted) => {
                     reporter.done();

@@ -251,6 +251,26 @@ impl Camera {
         )
     }
 
+    /// The camera of a window of this camera's image, `width_px × height_px` with its top-left
+    /// corner at pixel `(x0_px, y0_px)`: the same pose, focal lengths and distortion, the
+    /// principal point moved by the corner, so that every point projects to its pixel in the
+    /// full image minus the corner. A window of no pixels is an error.
+    pub fn cropped(&self, x0_px: u32, y0_px: u32, width_px: u32, height_px: u32) -> Result<Self> {
+        if width_px == 0 || height_px == 0 {
+            return Err(CoreError::OutOfRange {
+                field: if width_px == 0 { "width" } else { "height" }.to_string(),
+                value: 0.0,
+                expected: "a window of at least one pixel".to_string(),
+            });
+        }
+        let mut window = self.clone();
+        window.width_px = width_px;
+        window.height_px = height_px;
+        window.intrinsics.cx -= Real::from(x0_px);
+        window.intrinsics.cy -= Real::from(y0_px);
+        Ok(window)
+    }
+
     /// The camera's name (the format's `name`).
     pub fn name(&self) -> &str {
         &self.name

@@ -51,6 +51,9 @@ pub enum VisionError {
         /// What was expected there.
         expected: &'static str,
     },
+    /// Long work was stopped on request (a [`crate::Progress`] said so) before it was done.
+    #[error("interrupted")]
+    Interrupted,
     /// An error from `ecpf-core` (camera, body model).
     #[error(transparent)]
     Core(#[from] ecpf_core::CoreError),

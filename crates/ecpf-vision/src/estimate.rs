@@ -13,12 +13,12 @@ use image::GrayImage;
 use imageproc::distance_transform::Norm;
 
 use crate::assignment::{AssignmentSolver, Matching, match_with_outliers};
-use crate::background::foreground_bounds;
+use crate::background::cleanup::foreground_bounds;
 use crate::edges::{
     CannyParams, EdgeScratch, canny_into, edge_points_in_window_into, edge_points_into,
 };
 use crate::error::{Result, VisionError};
-use crate::exemplar::ExemplarSet;
+use crate::exemplar::set::ExemplarSet;
 use crate::points::EdgePoint;
 use crate::shape_context::{
     SampleScratch, ShapeContextParams, ShapeContextScratch, ShapeContexts, cost_matrix_into,

@@ -10,6 +10,7 @@ mod exemplar;
 mod likelihood;
 mod points;
 mod pose;
+mod progress;
 mod raster;
 mod shape_context;
 mod shapeme;
@@ -17,14 +18,22 @@ mod tps;
 mod tracker;
 
 pub use assignment::*;
-pub use background::*;
+pub use background::cleanup::*;
+pub use background::model::*;
+pub use background::silhouettes::{SilhouetteParams, Silhouettes};
 pub use edges::*;
 pub use error::{Result, VisionError};
 pub use estimate::{
     ExemplarMatch, ExemplarMatcher, FeatureParams, FeatureScratch, ImageTurn, MatchParams,
     ShapeFeatures, shape_features_into, shape_features_turned_into,
 };
-pub use exemplar::{
+pub use exemplar::build::{
+    BuildReport, Candidate, HeldOutCoverage, JOINT_MARGIN_PX, REFERENCE_STATURE_M, Selection,
+    SelectionParams, TrainingPose, TrainingPoses, VIEW_DESCRIPTOR_LEN, ViewGrid,
+    build_exemplar_set, placed, select_views, view_descriptor,
+};
+pub use exemplar::render::{EXEMPLAR_BACKGROUND, render_exemplar, render_exemplar_with};
+pub use exemplar::set::{
     EXEMPLAR_FORMAT_VERSION, EXEMPLAR_MAGIC, Exemplar, ExemplarSet, ExemplarView,
     MAX_EXEMPLAR_POINTS,
 };
@@ -37,8 +46,9 @@ pub use points::EdgePoint;
 pub use pose::{
     DEFAULT_PRIOR_COST_TOLERANCE, EXEMPLAR_BONE_DEPTH_SIGMA_M, GROUND_AGREEMENT, PoseEstimate,
     PoseEstimator, PosePrior, ROLL_TOLERANCE_RAD, SCALE_AGREEMENT, STANCE_HEIGHT_M,
-    TRANSFER_SIGMA_PX, TRAVEL_MARGIN, render_exemplar, root_aligned_distance, upright_turn_rad,
+    TRANSFER_SIGMA_PX, TRAVEL_MARGIN, root_aligned_distance, upright_turn_rad,
 };
+pub use progress::{Cancel, Progress, Silent, check_cancelled};
 pub use raster::{
     ContourLines, Cylinder, DEFAULT_SEGMENT_COLORS, NO_SEGMENT, Rasterizer, RayTable,
     RenderBuffers, body_cylinders, contour_lines,

@@ -94,16 +94,15 @@ use ecpf_core::lift::{
     DepthPrior, ScaleChoice, depth_orders, lift_joints_with_prior, mirror_interpretation,
 };
 use ecpf_core::{BodyModel, BodyState, Camera, JOINT_COUNT, Pt2, Pt3, Real, Rot3, Vec2, Vec3};
-use image::{GrayImage, Rgb, RgbImage};
+use image::GrayImage;
 
-use crate::background::foreground_bounds;
+use crate::background::cleanup::foreground_bounds;
 use crate::error::{Result, VisionError};
 use crate::estimate::{
     ExemplarMatch, ExemplarMatcher, FeatureParams, FeatureScratch, ImageTurn, ShapeFeatures,
-    shape_features_into, shape_features_turned_into,
+    shape_features_turned_into,
 };
-use crate::exemplar::{Exemplar, ExemplarView};
-use crate::raster::{DEFAULT_SEGMENT_COLORS, Rasterizer, RenderBuffers};
+use crate::exemplar::set::Exemplar;
 
 /// Largest ratio between the perpendicular-bone scale and the shape-size scale for which the
 /// former is trusted.
@@ -613,81 +612,6 @@ fn exemplar_root_in_world(
     } else {
         carried
     })
-}
-
-/// Renders an exemplar of `model` in `state` seen by `raster`'s camera: the shaded body over
-/// a plain background, its shape features through [`shape_features_into`] with the rendered
-/// mask, the projected joints, the depth labels and the view. `None` when the body is not in
-/// view or shows no edges.
-pub fn render_exemplar(
-    raster: &Rasterizer,
-    model: &BodyModel,
-    state: &BodyState,
-    features: &FeatureParams,
-    source: String,
-) -> Result<Option<Exemplar>> {
-    let camera = raster.camera();
-    let (w, h) = (camera.width_px(), camera.height_px());
-    let mut buffers = RenderBuffers::new(w, h);
-    raster.render_body_into(model, state, &mut buffers)?;
-    if buffers.area_px() == 0 {
-        return Ok(None);
-    }
-    let background = RgbImage::from_pixel(w, h, Rgb([128, 128, 128]));
-    let mut rgb = RgbImage::new(w, h);
-    raster.shade_into(&buffers, &background, &DEFAULT_SEGMENT_COLORS, &mut rgb)?;
-    let gray = image::DynamicImage::ImageRgb8(rgb).to_luma8();
-    let mut scratch = FeatureScratch::default();
-    let mut shape = ShapeFeatures::default();
-    match shape_features_into(
-        &gray,
-        Some(&buffers.mask),
-        features,
-        &mut scratch,
-        &mut shape,
-    ) {
-        Ok(()) => {}
-        Err(VisionError::Empty { .. }) => return Ok(None),
-        Err(e) => return Err(e),
-    }
-    let joints = model.forward_kinematics(state).joints_in_world;
-    let mut joints_px = [Pt2::origin(); JOINT_COUNT];
-    for (px, j) in joints_px.iter_mut().zip(&joints) {
-        match camera.project(j) {
-            Some(p) => *px = p,
-            None => return Ok(None),
-        }
-    }
-    let in_camera = joints.map(|j| camera.to_camera(&j));
-    let pelvis = in_camera[0];
-    let k = camera.intrinsics();
-    // Heading relative to the camera: the body's forward axis in camera coordinates.
-    let skeleton = model.forward_kinematics(state);
-    let forward_in_world = skeleton.world_from_segment[0].rotation * ecpf_core::Vec3::y();
-    let forward = camera.camera_from_world().rotation * forward_in_world;
-    let camera_from_pelvis =
-        camera.camera_from_world().rotation * skeleton.world_from_segment[0].rotation;
-    let q = camera_from_pelvis.into_inner();
-    let ray = pelvis.coords / pelvis.coords.norm();
-    let view = ExemplarView {
-        heading_rad: forward.x.atan2(forward.z),
-        elevation_rad: {
-            let to_camera = camera.center_in_world() - joints[0];
-            to_camera.z.atan2(to_camera.x.hypot(to_camera.y))
-        },
-        distance_m: pelvis.coords.norm(),
-        focal_px: 0.5 * (k.fx + k.fy),
-    };
-    Ok(Some(Exemplar {
-        points: shape.points,
-        joints_px,
-        depth: depth_orders(&in_camera),
-        view,
-        pose: *state,
-        pelvis_in_camera: [q.w, q.i, q.j, q.k],
-        pelvis_ray_in_camera: [ray.x, ray.y, ray.z],
-        source,
-    }))
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! Outputs that appear whole or not at all, and never at the cost of a file ecpf did not write.
 //!
 //! Every file and folder ecpf writes is first written inside a *staging folder*: a fresh folder
-//! `.NAME.ecpf-tmp-PID-K` created exclusively (mode 0700 on Unix) beside the destination, so the
+//! `.NAME.ecpf-tmp-PID-K` created exclusively beside the destination, so the
 //! final rename never crosses file systems and no planted file or symbolic link can be written
 //! through. When the output is complete it is renamed into place; a crash, a full disk or
 //! Ctrl-C never leaves half a file under the name the user asked for, and every staging folder
@@ -94,16 +94,11 @@ fn final_name(path: &Path) -> Result<&std::ffi::OsStr> {
     }
 }
 
-/// Creates `dir` exclusively: it must not exist (not even as a symbolic link). Private to
-/// the user on Unix.
+/// Creates `dir` exclusively: it must not exist (not even as a symbolic link). It gets the
+/// permissions of any new folder (the umask's), since a folder output is renamed into place
+/// as it is.
 fn create_dir_new(dir: &Path) -> io::Result<()> {
-    let mut builder = fs::DirBuilder::new();
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::DirBuilderExt as _;
-        builder.mode(0o700);
-    }
-    builder.create(dir)
+    fs::DirBuilder::new().create(dir)
 }
 
 /// Opens `path` for writing only if this call creates it (a planted file or link is refused).

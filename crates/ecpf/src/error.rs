@@ -59,7 +59,17 @@ pub enum Error {
     Interrupted,
     /// An error of the vision crate (rendering, edges).
     #[error(transparent)]
-    Vision(#[from] ecpf_vision::VisionError),
+    Vision(ecpf_vision::VisionError),
+}
+
+impl From<ecpf_vision::VisionError> for Error {
+    /// The vision crate's error; its stop request is this crate's [`Error::Interrupted`].
+    fn from(e: ecpf_vision::VisionError) -> Self {
+        match e {
+            ecpf_vision::VisionError::Interrupted => Error::Interrupted,
+            e => Error::Vision(e),
+        }
+    }
 }
 
 /// `Result` with [`Error`].

@@ -60,11 +60,12 @@ pub mod exemplars;
 pub mod frames;
 pub mod gait;
 pub mod metrics;
-pub mod progress;
 pub mod run;
 pub mod sequence;
 pub mod source;
 pub mod synth;
+pub mod training;
 
+pub use ecpf_vision::{Progress, Silent};
 pub use error::{Error, Result};
 pub use source::{Frame, FrameSource, Joints, SequenceInfo, View};

@@ -9,8 +9,8 @@ use std::time::Instant;
 
 use ecpf_core::{BodyState, Camera, smooth_trajectory};
 use ecpf_vision::{
-    BackgroundFrame, BackgroundModel, BackgroundParams, CleanupParams, CleanupScratch, FrameResult,
-    ReferenceParts, Tracker, ViewInput, clean_mask_into, luma_into, mask_from_precomputed_into,
+    FrameResult, ReferenceParts, SilhouetteParams, Silhouettes, Tracker, ViewInput, luma_into,
+    mask_from_precomputed_into,
 };
 use image::{DynamicImage, GrayImage};
 use serde::Serialize;
@@ -42,6 +42,8 @@ pub struct RunOptions<'a> {
     pub smoothing_sigma_s: Option<f64>,
     /// When it becomes true (Ctrl-C), the run ends after the current frame.
     pub stop: Option<&'a AtomicBool>,
+    /// How silhouettes are made for a take without masks.
+    pub silhouettes: SilhouetteParams,
     /// Diagnosis only (`ecpf run --oracle`): these parts of EC-PF's exemplar estimate are
     /// replaced every frame by the ground truth's (its state by IK), to measure what they cost
     /// the filter ([`ecpf_vision::ReferenceParts`]). Every frame must have ground truth.
@@ -54,6 +56,7 @@ impl Default for RunOptions<'_> {
             init: InitMode::Auto,
             smoothing_sigma_s: None,
             stop: None,
+            silhouettes: SilhouetteParams::default(),
             oracle: None,
         }
     }
@@ -242,73 +245,40 @@ struct TrajectoryPoint {
     truth: Option<Joints>,
 }
 
-/// Silhouettes for takes without masks: a per-pixel Gaussian mixture per camera, learned from
-/// the take's empty-scene frames when it has them, else from the first frames of the take
-/// itself, then cleaned morphologically.
-struct Silhouettes {
-    models: Vec<BackgroundModel>,
-    cleanup: CleanupParams,
-    scratch: CleanupScratch,
-    raw: GrayImage,
-}
-
-/// Frames of the take used to learn the background when it has no empty-scene frames.
-const SELF_LEARNING_FRAMES: usize = 60;
-
-impl Silhouettes {
-    fn learn(source: &mut dyn FrameSource, cameras: &[usize], frames: &[i64]) -> Result<Self> {
-        let info = source.info().clone();
-        let mut models = Vec::with_capacity(cameras.len());
-        for &c in cameras {
-            let cam = &info.cameras[c];
-            let mut images: Vec<DynamicImage> = Vec::new();
-            if info.background_count > 0 {
-                for k in 0..info.background_count {
-                    images.push(source.background(c, k)?);
-                }
-            } else {
-                let step = (frames.len() / SELF_LEARNING_FRAMES).max(1);
-                for &n in frames.iter().step_by(step).take(SELF_LEARNING_FRAMES) {
-                    let frame = source.frame(n)?;
-                    images.push(frame.views[c].image.clone());
-                }
+/// The silhouettes of the cameras `cameras` of a take without masks ([`Silhouettes`]): each
+/// learned from the take's empty-scene frames when it has them, else from
+/// [`SilhouetteParams::self_learning_frames`] frames spread over `frames`.
+fn learn_silhouettes(
+    source: &mut dyn FrameSource,
+    cameras: &[usize],
+    frames: &[i64],
+    params: &SilhouetteParams,
+) -> Result<Vec<Silhouettes>> {
+    let info = source.info().clone();
+    let mut out = Vec::with_capacity(cameras.len());
+    for &c in cameras {
+        let cam = &info.cameras[c];
+        let mut images: Vec<DynamicImage> = Vec::new();
+        if info.background_count > 0 {
+            for k in 0..info.background_count {
+                images.push(source.background(c, k)?);
             }
-            let channels = images
-                .first()
-                .map_or(1, |i| i.color().channel_count() as usize);
-            let mut model = BackgroundModel::new(
-                cam.width_px(),
-                cam.height_px(),
-                channels,
-                BackgroundParams::default(),
-            )?;
-            let views: Vec<BackgroundFrame<'_>> = images
-                .iter()
-                .map(BackgroundFrame::from_image)
-                .collect::<std::result::Result<_, _>>()?;
-            model.learn_from_frames(views)?;
-            models.push(model);
+        } else {
+            let count = params.self_learning_frames.max(1);
+            let step = (frames.len() / count).max(1);
+            for &n in frames.iter().step_by(step).take(count) {
+                let frame = source.frame(n)?;
+                images.push(frame.views[c].image.clone());
+            }
         }
-        Ok(Self {
-            models,
-            cleanup: CleanupParams::default(),
-            scratch: CleanupScratch::new(),
-            raw: GrayImage::new(1, 1),
-        })
+        out.push(Silhouettes::learn(
+            cam.width_px(),
+            cam.height_px(),
+            &images,
+            params,
+        )?);
     }
-
-    fn mask(&mut self, slot: usize, image: &DynamicImage, out: &mut GrayImage) -> Result<()> {
-        let model = &self.models[slot];
-        if self.raw.dimensions() != (model.width(), model.height()) {
-            self.raw = GrayImage::new(model.width(), model.height());
-        }
-        if out.dimensions() != self.raw.dimensions() {
-            *out = GrayImage::new(self.raw.width(), self.raw.height());
-        }
-        model.classify_into(BackgroundFrame::from_image(image)?, &mut self.raw)?;
-        clean_mask_into(&self.raw, &self.cleanup, &mut self.scratch, out)?;
-        Ok(())
-    }
+    Ok(out)
 }
 
 /// Runs `tracker` over `frames` of `source` (using the cameras `cameras`, camera 0 of the
@@ -478,7 +448,12 @@ fn track_frames(
     let mut silhouettes = if info.has_masks {
         None
     } else {
-        Some(Silhouettes::learn(source, cameras, frames)?)
+        Some(learn_silhouettes(
+            source,
+            cameras,
+            frames,
+            &options.silhouettes,
+        )?)
     };
     let mut grays: Vec<GrayImage> = Vec::new();
     let mut masks: Vec<GrayImage> = Vec::new();
@@ -503,7 +478,7 @@ fn track_frames(
                     }
                     mask_from_precomputed_into(m, &mut masks[slot])?
                 }
-                (None, Some(s)) => s.mask(slot, &view.image, &mut masks[slot])?,
+                (None, Some(s)) => s[slot].mask_into(&view.image, &mut masks[slot])?,
                 (None, None) => have_masks = false,
             }
         }

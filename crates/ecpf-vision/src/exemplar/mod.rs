@@ -1,0 +1,12 @@
+//! Exemplars (§4.2 step 1): 2D views of known 3D poses with the knowledge EC-PF transfers to a
+//! frame.
+//!
+//! - [`set`]: one exemplar, a set of them with their shape contexts, and the set's file format;
+//! - [`render`]: one exemplar rendered from a pose and a camera with the frames' feature
+//!   pipeline;
+//! - [`build`]: a whole set chosen from training poses in a grid of views, without a matrix of
+//!   pairwise distances.
+
+pub mod build;
+pub mod render;
+pub mod set;
