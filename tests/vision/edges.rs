@@ -196,7 +196,7 @@ fn golden_edge_map() {
     let image = load_gray("golden/canny/image.png");
     let mut scratch = EdgeScratch::new();
     let mut map = EdgeMap::default();
-    edge_map_into(&image, &EdgeMapParams::default(), &mut scratch, &mut map).unwrap();
+    edge_map_into(&image, &EdgeMapParams::bodytrack(), &mut scratch, &mut map).unwrap();
     check_gray(&map.to_luma8(), "golden/ecpf/pe_map.png", 1, 0);
 }
 
@@ -263,7 +263,7 @@ fn edge_map_is_one_on_a_line_and_decays() {
 
     // A step edge with the default (pre-blurred) settings: 1 at the step, decaying away.
     let step = synth(64, 48, |x, _| if x < 32 { 60 } else { 160 });
-    edge_map_into(&step, &EdgeMapParams::default(), &mut scratch, &mut map).unwrap();
+    edge_map_into(&step, &EdgeMapParams::bodytrack(), &mut scratch, &mut map).unwrap();
     let row: Vec<f32> = (0..64).map(|x| map.get(x, 24)).collect();
     assert!(row[31] > 0.999 && row[32] > 0.999, "{:?}", &row[26..38]);
     for x in 24..31 {
@@ -366,7 +366,7 @@ fn invalid_inputs_are_errors() {
     assert!(gaussian_blur_into(&img, 1.0, 6, &mut scratch, &mut dst).is_err());
     assert!(gaussian_blur_into(&img, 1.0, 0, &mut scratch, &mut wrong).is_err());
     let mut map = EdgeMap::default();
-    let okm = EdgeMapParams::default();
+    let okm = EdgeMapParams::bodytrack();
     for bad in [
         EdgeMapParams {
             threshold: f32::NAN,
@@ -417,7 +417,7 @@ fn scratch_reuse_across_sizes_is_consistent() {
     // The edge map leaves Canny's gradients alone.
     let gx = scratch.gradient_x().to_vec();
     let mut map = EdgeMap::default();
-    edge_map_into(&b, &EdgeMapParams::default(), &mut scratch, &mut map).unwrap();
+    edge_map_into(&b, &EdgeMapParams::bodytrack(), &mut scratch, &mut map).unwrap();
     assert_eq!(scratch.gradient_x(), &gx[..]);
 }
 

@@ -31,7 +31,7 @@ pub fn rendered_view(model: &BodyModel, camera: &Camera, state: &BodyState) -> V
     let mut edges = EdgeMap::new(w as usize, h as usize);
     edge_map_into(
         &gray,
-        &EdgeMapParams::default(),
+        &EdgeMapParams::bodytrack(),
         &mut EdgeScratch::new(),
         &mut edges,
     )
@@ -61,7 +61,7 @@ fn random_direction(seed: u64) -> BodyState {
 fn params() -> LikelihoodParams {
     LikelihoodParams {
         uncovered_weight: 1.0,
-        ..LikelihoodParams::default()
+        ..LikelihoodParams::paper()
     }
 }
 
@@ -171,10 +171,10 @@ fn a_frame_without_silhouette_uses_edges_only_and_invalid_settings_are_refused()
     assert!(t.edge > 0.0 && t.edge < 0.5, "{t:?}");
     let bad = LikelihoodParams {
         edge_step_px: 0.0,
-        ..LikelihoodParams::default()
+        ..LikelihoodParams::paper()
     };
     assert!(ImageLikelihood::new(model.clone(), vec![camera], bad).is_err());
-    assert!(ImageLikelihood::new(model, vec![], LikelihoodParams::default()).is_err());
+    assert!(ImageLikelihood::new(model, vec![], LikelihoodParams::paper()).is_err());
 }
 
 /// A camera above the subject, looking down at the pelvis as a room camera does.
@@ -349,7 +349,7 @@ fn the_posture_prior_lets_the_upper_arms_hang() {
         weight: 2.0,
         ..Default::default()
     };
-    assert_eq!(LikelihoodParams::default().posture.weight, 0.0);
+    assert_eq!(LikelihoodParams::paper().posture.weight, 0.0);
     let with = room_likelihood(LikelihoodParams {
         posture,
         ..params()
@@ -400,7 +400,7 @@ fn the_heading_prior_turns_the_body_to_face_its_travel() {
         weight: 2.0,
         ..Default::default()
     };
-    assert_eq!(LikelihoodParams::default().heading.weight, 0.0);
+    assert_eq!(LikelihoodParams::paper().heading.weight, 0.0);
     let mut with = room_likelihood(LikelihoodParams {
         heading,
         ..params()
@@ -458,7 +458,7 @@ fn the_joint_prior_penalises_poses_unlike_the_learned_ones() {
         weight: 2.0,
         ..Default::default()
     };
-    assert_eq!(LikelihoodParams::default().joint_prior.weight, 0.0);
+    assert_eq!(LikelihoodParams::paper().joint_prior.weight, 0.0);
     let (state, views) = standing_in_room();
     // Learned poses: the hips swing in opposition, the rest stays as it stands.
     let poses: Vec<BodyState> = (0..24)
@@ -528,7 +528,7 @@ fn the_extent_term_sizes_the_body_to_its_silhouette() {
         weight: 1.0,
         ..Default::default()
     };
-    assert_eq!(LikelihoodParams::default().extent.weight, 0.0);
+    assert_eq!(LikelihoodParams::paper().extent.weight, 0.0);
     let with = room_likelihood(LikelihoodParams { extent, ..params() });
     let without = room_likelihood(params());
     let (truth, views) = standing_in_room();

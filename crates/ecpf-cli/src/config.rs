@@ -1,5 +1,5 @@
-//! The tuning file of `ecpf run --config FILE`: every parameter of the tracker and of the
-//! exemplar matching, in TOML. `ecpf config` prints the defaults, which is also the reference
+//! The tuning file of `ecpf run --config FILE`: every parameter of the tracker, of the exemplar
+//! matching and of the silhouettes, in TOML. `ecpf config` prints the defaults, which is also the reference
 //! of every key.
 //!
 //! Every table and key is optional: what a file leaves out keeps its default. An unknown key
@@ -26,18 +26,6 @@ pub struct ConfigFile {
     pub silhouettes: SilhouetteParams,
 }
 
-/// Copies every key of `file` into `base`, descending into tables that both have.
-fn merge_into(base: &mut toml::Table, file: toml::Table) {
-    for (key, value) in file {
-        match (base.get_mut(&key), value) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(f)) => merge_into(b, f),
-            (_, value) => {
-                base.insert(key, value);
-            }
-        }
-    }
-}
-
 /// The header `ecpf config` prints above the defaults.
 const HEADER: &str = "\
 # ecpf tuning parameters, with their defaults (`ecpf config`).
@@ -54,13 +42,11 @@ impl ConfigFile {
     }
 
     /// Parses `text` (the contents of `path`, which only names errors) and checks every value.
-    /// What the file names replaces the default key by key, at any depth: a table that names
-    /// one key keeps the tracker's defaults for the others (whose own types' defaults differ,
-    /// e.g. the likelihood's `scale`).
+    /// What the file leaves out keeps its default, key by key at any depth (every type's
+    /// `Default` is the tracker's, so a table that names one key keeps the defaults of the
+    /// others).
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        // Read as the file's own type first: unknown keys, wrong types and syntax errors are
-        // reported with their line.
-        let _: ConfigFile = toml::from_str(text).map_err(|e| {
+        let config: ConfigFile = toml::from_str(text).map_err(|e| {
             let location = match e.span() {
                 Some(span) => {
                     let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
@@ -73,20 +59,6 @@ impl ConfigFile {
                 location,
                 message: e.message().trim().to_string(),
             }
-        })?;
-        let merged = (|| {
-            let file: toml::Table = toml::from_str(text).map_err(|e| e.message().to_string())?;
-            let mut merged =
-                toml::Table::try_from(ConfigFile::default()).map_err(|e| e.to_string())?;
-            merge_into(&mut merged, file);
-            toml::Value::Table(merged)
-                .try_into::<ConfigFile>()
-                .map_err(|e| e.message().to_string())
-        })();
-        let config = merged.map_err(|message| Error::Invalid {
-            path: path.to_path_buf(),
-            location: "TOML".to_string(),
-            message: message.trim().to_string(),
         })?;
         config.validate(path)?;
         Ok(config)
@@ -101,10 +73,12 @@ impl ConfigFile {
         Self::parse(&text, path)
     }
 
-    /// Checks every value; `path` names errors.
+    /// Checks every value; `path` names errors, and the location is the key as the file
+    /// spells it (`tracker.likelihood.scale` is `scale`, `matching.shortlist`,
+    /// `silhouettes.self_learning_frames`).
     pub fn validate(&self, path: &Path) -> Result<()> {
-        let invalid = |e: VisionError| {
-            let location = match &e {
+        let invalid = |table: &str, e: VisionError| {
+            let key = match &e {
                 VisionError::InvalidParameter { name, .. } => (*name).to_string(),
                 VisionError::Core(ecpf_core::CoreError::InvalidSetting { name, .. }) => {
                     (*name).to_string()
@@ -113,49 +87,21 @@ impl ConfigFile {
             };
             Error::Invalid {
                 path: path.to_path_buf(),
-                location,
+                location: if table.is_empty() {
+                    key
+                } else {
+                    format!("{table}.{key}")
+                },
                 message: e.to_string(),
             }
         };
-        self.tracker.validate().map_err(invalid)?;
-        self.silhouettes.validate().map_err(|e| match invalid(e) {
-            Error::Invalid {
-                path,
-                location,
-                message,
-            } => Error::Invalid {
-                path,
-                location: format!("silhouettes.{location}"),
-                message,
-            },
-            other => other,
-        })?;
-        let m = &self.matching;
-        let bad = |name: &str, value: String, expected: &str| Error::Invalid {
-            path: path.to_path_buf(),
-            location: format!("matching.{name}"),
-            message: format!("{value}: expected {expected}"),
-        };
-        if m.shortlist == 0 {
-            return Err(bad("shortlist", "0".into(), "at least 1 exemplar"));
-        }
-        if m.representatives == 0 {
-            return Err(bad("representatives", "0".into(), "at least 1 point"));
-        }
-        if !(m.outlier_cost.is_finite() && m.outlier_cost > 0.0) {
-            return Err(bad(
-                "outlier_cost",
-                m.outlier_cost.to_string(),
-                "a finite cost > 0",
-            ));
-        }
-        if !(m.tps_lambda.is_finite() && m.tps_lambda >= 0.0) {
-            return Err(bad(
-                "tps_lambda",
-                m.tps_lambda.to_string(),
-                "a finite regulariser >= 0",
-            ));
-        }
+        self.tracker.validate().map_err(|e| invalid("", e))?;
+        self.matching
+            .validate()
+            .map_err(|e| invalid("matching", e))?;
+        self.silhouettes
+            .validate()
+            .map_err(|e| invalid("silhouettes", e))?;
         Ok(())
     }
 }

@@ -52,10 +52,13 @@ pub struct BlendConfig {
 }
 
 impl Default for BlendConfig {
+    /// A match is trusted fully up to a cost of 0.15 and not at all from 0.27: half and nine
+    /// tenths of the cost of a match that pairs no point at the default outlier cost of 0.15
+    /// (the matching's cost per point is at most twice that).
     fn default() -> Self {
         Self {
-            cost_reliable: 0.25,
-            cost_unreliable: 0.45,
+            cost_reliable: 0.15,
+            cost_unreliable: 0.27,
             damping: 0.0,
         }
     }

@@ -134,7 +134,9 @@ pub struct EdgeMapParams {
     /// pixel noise (Sobel noise ≈ 5 per component after the pre-blur) stays below.
     pub threshold: f32,
     /// Standard deviation in pixels of the Gaussian that spreads the binary mask (kernel radius
-    /// `ceil(3·sigma)`). Default `1.0`: bodytrack's 7-tap kernel. `0` leaves the mask unblurred.
+    /// `ceil(3·sigma)`). Default `2.0`, which gives the likelihood a wider basin than
+    /// bodytrack's 7-tap kernel (`1.0`, [`EdgeMapParams::bodytrack`]); `0` leaves the mask
+    /// unblurred.
     pub blur_sigma_px: f32,
     /// Standard deviation in pixels of an OpenCV-style Gaussian applied to the image before the
     /// gradient (as [`CannyParams::sigma`], kernel size from OpenCV's automatic rule
@@ -144,17 +146,26 @@ pub struct EdgeMapParams {
 }
 
 impl Default for EdgeMapParams {
-    /// `threshold = 64`, `blur_sigma_px = 1`, `pre_blur_sigma = 1` (see the fields).
+    /// `threshold = 64`, `blur_sigma_px = 2`, `pre_blur_sigma = 1` (see the fields).
     fn default() -> Self {
         Self {
             threshold: 64.0,
-            blur_sigma_px: 1.0,
+            blur_sigma_px: 2.0,
             pre_blur_sigma: 1.0,
         }
     }
 }
 
 impl EdgeMapParams {
+    /// The edge map as PARSEC bodytrack spreads it: the default threshold and pre-blur, the
+    /// mask blurred by its 7-tap kernel (`blur_sigma_px = 1`).
+    pub fn bodytrack() -> Self {
+        Self {
+            blur_sigma_px: 1.0,
+            ..Self::default()
+        }
+    }
+
     /// Checks that every field is finite and non-negative and the sigmas are at most
     /// [`MAX_SIGMA_PX`].
     pub fn validate(&self) -> Result<()> {

@@ -307,6 +307,44 @@ impl Default for MatchParams {
     }
 }
 
+impl MatchParams {
+    /// Checks the settings: a shortlist, representatives and shapemes of at least 1, a finite
+    /// outlier cost > 0 and a finite thin-plate regulariser >= 0.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &'static str, value: String, expected: &'static str| {
+            Err(VisionError::InvalidParameter {
+                name,
+                value,
+                expected,
+            })
+        };
+        if self.shortlist == 0 {
+            return bad("shortlist", "0".into(), "at least 1 exemplar");
+        }
+        if self.representatives == 0 {
+            return bad("representatives", "0".into(), "at least 1 point");
+        }
+        if self.shapemes == 0 {
+            return bad("shapemes", "0".into(), "at least 1 shapeme");
+        }
+        if !(self.outlier_cost.is_finite() && self.outlier_cost > 0.0) {
+            return bad(
+                "outlier_cost",
+                self.outlier_cost.to_string(),
+                "a finite cost > 0",
+            );
+        }
+        if !(self.tps_lambda.is_finite() && self.tps_lambda >= 0.0) {
+            return bad(
+                "tps_lambda",
+                self.tps_lambda.to_string(),
+                "a finite regulariser >= 0",
+            );
+        }
+        Ok(())
+    }
+}
+
 /// The best exemplar for a frame and the joints transferred from it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExemplarMatch {
@@ -364,27 +402,7 @@ impl ExemplarMatcher {
                 what: "exemplar set",
             });
         }
-        if params.shortlist == 0 || params.representatives == 0 || params.shapemes == 0 {
-            return Err(VisionError::InvalidParameter {
-                name: "shortlist / representatives / shapemes",
-                value: format!(
-                    "{} / {} / {}",
-                    params.shortlist, params.representatives, params.shapemes
-                ),
-                expected: "a shortlist, a representative count and a shapeme count of at least 1",
-            });
-        }
-        let valid = params.outlier_cost.is_finite()
-            && params.outlier_cost > 0.0
-            && params.tps_lambda.is_finite()
-            && params.tps_lambda >= 0.0;
-        if !valid {
-            return Err(VisionError::InvalidParameter {
-                name: "outlier_cost",
-                value: format!("{} (tps_lambda {})", params.outlier_cost, params.tps_lambda),
-                expected: "outlier_cost > 0 and tps_lambda >= 0, finite",
-            });
-        }
+        params.validate()?;
         let shapemes = if params.prefilter > 0 && params.prefilter < set.len() {
             let codebook = ShapemeCodebook::train(set.contexts(), params.shapemes, SHAPEME_SEED)?;
             let mut histograms = Vec::with_capacity(set.len() * codebook.len());

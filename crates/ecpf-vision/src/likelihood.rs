@@ -170,23 +170,25 @@ pub struct LikelihoodParams {
     pub silhouette_weight: Real,
     /// Weight of the uncovered-foreground term (0 turns it off, as in the paper).
     pub uncovered_weight: Real,
-    /// Multiplies the summed SSDs: `log w = −scale · Σ`. 1 is eq. (16) as printed.
+    /// Multiplies the summed SSDs: `log w = −scale · Σ`. 1 is eq. (16) as printed; the default
+    /// 40 keeps a cloud of 500 particles from collapsing onto one (see `docs/EXPERIMENTS.md`).
     pub scale: Real,
     /// Upper bound on samples per segment and term, so near or huge cylinders stay cheap.
     pub max_samples_per_segment: usize,
-    /// The floor-contact prior (off by default, as in the paper).
+    /// The floor-contact prior (the paper has none; [`LikelihoodParams::paper`] turns it off).
     pub ground: GroundParams,
-    /// The hanging-arm prior (off by default, as in the paper).
+    /// The hanging-arm prior (the paper has none; [`LikelihoodParams::paper`] turns it off).
     pub posture: PostureParams,
-    /// The prior that the body faces its travel (off by default, as in the paper).
+    /// The prior that the body faces its travel (the paper has none; [`LikelihoodParams::paper`] turns it off).
     pub heading: HeadingParams,
-    /// The prior on the joint angles learned from example poses (off by default, as in the
-    /// paper).
+    /// The prior on the joint angles learned from example poses (the paper has none;
+    /// [`LikelihoodParams::paper`] turns it off).
     pub joint_prior: JointPriorParams,
-    /// The silhouette-extent term (off by default, as in the paper).
+    /// The silhouette-extent term (the paper has none; [`LikelihoodParams::paper`] turns it
+    /// off).
     pub extent: ExtentParams,
     /// Whether an edge sample that another cylinder hides from the camera is left out of the
-    /// edge term (off by default, as in the paper; see the module docs).
+    /// edge term (off, as in the paper; see the module docs).
     pub self_occlusion: bool,
 }
 
@@ -206,9 +208,10 @@ pub struct ExtentParams {
 }
 
 impl Default for ExtentParams {
+    /// Weight 0.3 (the tracker's), 2 px, capped at 6 σ.
     fn default() -> Self {
         Self {
-            weight: 0.0,
+            weight: 0.3,
             sigma_px: 2.0,
             max_z: 6.0,
         }
@@ -335,9 +338,10 @@ pub struct JointPriorParams {
 }
 
 impl Default for JointPriorParams {
+    /// Weight 1, a floor of 0.2 rad on every angle's spread.
     fn default() -> Self {
         Self {
-            weight: 0.0,
+            weight: 1.0,
             floor_rad: 0.2,
         }
     }
@@ -361,9 +365,10 @@ pub struct HeadingParams {
 }
 
 impl Default for HeadingParams {
+    /// Weight 1, a spread of 0.3 rad.
     fn default() -> Self {
         Self {
-            weight: 0.0,
+            weight: 1.0,
             sigma_rad: 0.3,
         }
     }
@@ -389,9 +394,10 @@ pub struct PostureParams {
 }
 
 impl Default for PostureParams {
+    /// Weight 1, a spread of 0.5 rad.
     fn default() -> Self {
         Self {
-            weight: 0.0,
+            weight: 1.0,
             upper_arm_sigma_rad: 0.5,
         }
     }
@@ -421,9 +427,10 @@ pub struct GroundParams {
 }
 
 impl Default for GroundParams {
+    /// Weight 1, 3 cm below and 6 cm above the standing height, 3 cm on the stance.
     fn default() -> Self {
         Self {
-            weight: 0.0,
+            weight: 1.0,
             sigma_below_m: 0.03,
             sigma_above_m: 0.06,
             leg_sigma_m: 0.03,
@@ -453,14 +460,17 @@ impl GroundParams {
 }
 
 impl Default for LikelihoodParams {
+    /// The tracker's likelihood: the paper's two SSDs plus the uncovered foreground, every
+    /// prior and the extent term at their defaults, scale 40. Why each is on, and what it was
+    /// measured to give, is in `docs/EXPERIMENTS.md`.
     fn default() -> Self {
         Self {
             edge_step_px: 5.0,
             silhouette_step_px: 8.0,
             edge_weight: 1.0,
             silhouette_weight: 1.0,
-            uncovered_weight: 0.0,
-            scale: 1.0,
+            uncovered_weight: 1.0,
+            scale: 40.0,
             max_samples_per_segment: 64,
             ground: GroundParams::default(),
             posture: PostureParams::default(),
@@ -468,6 +478,39 @@ impl Default for LikelihoodParams {
             joint_prior: JointPriorParams::default(),
             extent: ExtentParams::default(),
             self_occlusion: false,
+        }
+    }
+}
+
+impl LikelihoodParams {
+    /// The paper's likelihood (§4.3, eqs. 14–16 as printed): the edge and silhouette SSDs with
+    /// scale 1, and nothing else.
+    pub fn paper() -> Self {
+        let off = 0.0;
+        Self {
+            uncovered_weight: off,
+            scale: 1.0,
+            ground: GroundParams {
+                weight: off,
+                ..GroundParams::default()
+            },
+            posture: PostureParams {
+                weight: off,
+                ..PostureParams::default()
+            },
+            heading: HeadingParams {
+                weight: off,
+                ..HeadingParams::default()
+            },
+            joint_prior: JointPriorParams {
+                weight: off,
+                ..JointPriorParams::default()
+            },
+            extent: ExtentParams {
+                weight: off,
+                ..ExtentParams::default()
+            },
+            ..Self::default()
         }
     }
 }

@@ -61,10 +61,7 @@ use image::GrayImage;
 use crate::edges::{EdgeMap, EdgeMapParams, EdgeScratch, edge_map_into};
 use crate::error::{Result, VisionError};
 use crate::estimate::{ExemplarMatcher, FeatureParams};
-use crate::likelihood::{
-    ExtentParams, GroundParams, HeadingParams, ImageLikelihood, JointPriorParams, LikelihoodParams,
-    PostureParams, ViewObservation,
-};
+use crate::likelihood::{ImageLikelihood, LikelihoodParams, ViewObservation};
 use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
 
 /// Which filter runs.
@@ -221,6 +218,8 @@ fn default_sigma_exemplar() -> StateVector<STATE_DIM> {
 }
 
 impl Default for TrackerConfig {
+    /// EC-PF with the defaults of every part (each type's `Default` is the tracker's); why
+    /// each is what it is, and what was measured, is in `docs/EXPERIMENTS.md`.
     fn default() -> Self {
         Self {
             filter: FilterKind::Ecpf,
@@ -229,43 +228,9 @@ impl Default for TrackerConfig {
             sigma_smooth: default_sigma_smooth(),
             sigma_exemplar: default_sigma_exemplar(),
             sigma_init: default_sigma_smooth(),
-            // The matching cost is at most twice the default outlier cost (0.3, no point
-            // matched): a match is trusted fully up to half of that and not at all from 0.9 of
-            // it (0.25 and 0.45 with the earlier outlier cost of 0.25).
-            blend: BlendConfig {
-                cost_reliable: 0.15,
-                cost_unreliable: 0.27,
-                ..BlendConfig::default()
-            },
-            likelihood: LikelihoodParams {
-                uncovered_weight: 1.0,
-                scale: 40.0,
-                ground: GroundParams {
-                    weight: 1.0,
-                    ..GroundParams::default()
-                },
-                posture: PostureParams {
-                    weight: 1.0,
-                    ..PostureParams::default()
-                },
-                heading: HeadingParams {
-                    weight: 1.0,
-                    ..HeadingParams::default()
-                },
-                joint_prior: JointPriorParams {
-                    weight: 1.0,
-                    ..JointPriorParams::default()
-                },
-                extent: ExtentParams {
-                    weight: 0.3,
-                    ..ExtentParams::default()
-                },
-                ..LikelihoodParams::default()
-            },
-            edge_map: EdgeMapParams {
-                blur_sigma_px: 2.0,
-                ..EdgeMapParams::default()
-            },
+            blend: BlendConfig::default(),
+            likelihood: LikelihoodParams::default(),
+            edge_map: EdgeMapParams::default(),
             foreground_sample_step_px: 6,
             features: FeatureParams::default(),
             lost_log_likelihood: -40.0,
@@ -279,6 +244,17 @@ impl Default for TrackerConfig {
 }
 
 impl TrackerConfig {
+    /// The paper's configuration: the default filter with the paper's likelihood
+    /// ([`LikelihoodParams::paper`]: the edge and silhouette SSDs alone) and bodytrack's edge
+    /// map ([`EdgeMapParams::bodytrack`]), as the tests that reproduce the paper use it.
+    pub fn paper() -> Self {
+        Self {
+            likelihood: LikelihoodParams::paper(),
+            edge_map: EdgeMapParams::bodytrack(),
+            ..Self::default()
+        }
+    }
+
     /// Checks every setting; an error names the setting as in the config file
     /// (`likelihood.scale`, `sigma_smooth`).
     pub fn validate(&self) -> Result<()> {
