@@ -641,3 +641,60 @@ fn oracle_part_names_parse_and_print_back() {
         assert_eq!(parse_oracle(bad), None, "{bad:?}");
     }
 }
+
+/// Keeps where each frame's JPEG lay, to tell whether two sinks got one encoding.
+#[derive(Default)]
+struct JpegSeen(Vec<(usize, usize)>);
+
+impl FrameSink for JpegSeen {
+    fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
+        let jpeg = record.jpeg(0)?;
+        assert!(jpeg.starts_with(&[0xff, 0xd8]), "a JPEG");
+        // The sink reads only data: the cameras, the model, the silhouettes.
+        assert_eq!(record.rig.len(), record.cameras.len());
+        assert!(record.silhouettes.is_some_and(|s| s.len() == 1));
+        self.0.push((jpeg.as_ptr() as usize, jpeg.len()));
+        Ok(())
+    }
+}
+
+#[test]
+fn every_sink_gets_the_frame_encoded_once() {
+    let (mut take, info, _) = walk_frames(3);
+    let config = TrackerConfig {
+        filter: FilterKind::Pf,
+        particles: ecpf_core::FilterConfig {
+            particles: 20,
+            ..Default::default()
+        },
+        ..TrackerConfig::default()
+    };
+    let model = BodyModel::new(info.body).unwrap();
+    let mut tracker = Tracker::new(config, model, vec![info.cameras[0].clone()], None).unwrap();
+    struct Both(JpegSeen, JpegSeen);
+    impl FrameSink for Both {
+        fn frame(&mut self, record: &FrameRecord<'_>) -> ecpf::Result<()> {
+            self.0.frame(record)?;
+            self.1.frame(record)
+        }
+    }
+    let mut both = Both(JpegSeen::default(), JpegSeen::default());
+    let options = RunOptions {
+        init: ecpf::run::InitMode::GroundTruth,
+        ..RunOptions::default()
+    };
+    run_tracker(
+        &mut take,
+        &[1, 2, 3],
+        &[0],
+        &mut tracker,
+        &mut both,
+        &options,
+    )
+    .unwrap();
+    assert_eq!(both.0.0.len(), 3);
+    assert_eq!(
+        both.0.0, both.1.0,
+        "the second sink got the first one's encoding"
+    );
+}

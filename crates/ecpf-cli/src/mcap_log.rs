@@ -24,7 +24,6 @@ use ecpf_core::{DOF_NAMES, Joint};
 use mcap::records::MessageHeader;
 use serde_json::json;
 
-use crate::output::encode_jpeg;
 use ecpf::run::{FrameRecord, FrameSink, RunSummary};
 use ecpf::source::{Joints, SequenceInfo};
 use ecpf::{Error, Result};
@@ -149,7 +148,6 @@ pub struct McapWriter {
     images: Vec<(usize, u16, String)>,
     camera_names: Vec<String>,
     sequence: u32,
-    jpeg: Vec<u8>,
 }
 
 /// A frame's log and publish time: its time since the take's first frame, ns.
@@ -234,7 +232,6 @@ impl McapWriter {
                 .map(|&c| info.cameras[c].name().to_string())
                 .collect(),
             sequence: 0,
-            jpeg: Vec::new(),
         })
     }
 
@@ -295,14 +292,13 @@ impl FrameSink for McapWriter {
             self.write(self.error, time_ns, msg.to_string().as_bytes())?;
         }
         for k in 0..self.images.len() {
-            let (c, id, name) = self.images[k].clone();
-            encode_jpeg(&record.frame.views[c].image, &mut self.jpeg)
-                .map_err(|e| mcap_error(&self.dest, e))?;
+            let (_, id, name) = self.images[k].clone();
+            let jpeg = record.jpeg(k)?;
             let msg = json!({
                 "timestamp": {"sec": time_ns / 1_000_000_000, "nsec": time_ns % 1_000_000_000},
                 "frame_id": name,
                 "format": "jpeg",
-                "data": base64::engine::general_purpose::STANDARD.encode(&self.jpeg),
+                "data": base64::engine::general_purpose::STANDARD.encode(jpeg),
             });
             self.write(id, time_ns, msg.to_string().as_bytes())?;
         }

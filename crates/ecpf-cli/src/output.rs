@@ -377,8 +377,7 @@ impl ResultsWriter {
             return Ok(());
         };
         let mut image = record.frame.views[c].image.to_rgb8();
-        let silhouette = record.tracker.observations().first();
-        if let Some(mask) = silhouette.and_then(|v| v.foreground.as_ref()) {
+        if let Some(mask) = record.silhouettes.and_then(|s| s.first()) {
             draw_outline(&mut image, mask, OUTLINE_COLOUR);
         }
         if let Some(truth) = record.truth {
@@ -535,22 +534,16 @@ impl FrameSink for ResultsWriter {
             .collect();
         // The exemplar estimate alone: its error, and its pelvis's along camera 0's line of
         // sight (the filter follows the exemplar's distance by `translation_trust`).
-        let (exemplar_error_mm, exemplar_depth_error_mm) = match (&r.exemplar, record.truth) {
-            (Some(e), Some(truth)) => {
-                let joints = record
-                    .tracker
-                    .model()
-                    .forward_kinematics(&e.state)
-                    .joints_in_world;
-                (
-                    Some(ecpf::metrics::joint_error_mm(&joints, truth)),
-                    record.tracker.cameras().first().and_then(|camera| {
-                        ecpf::metrics::pelvis_depth_error_mm(camera, &joints, truth)
+        let (exemplar_error_mm, exemplar_depth_error_mm) =
+            match (record.exemplar_joints, record.truth) {
+                (Some(joints), Some(truth)) => (
+                    Some(ecpf::metrics::joint_error_mm(joints, truth)),
+                    record.rig.first().and_then(|camera| {
+                        ecpf::metrics::pelvis_depth_error_mm(camera, joints, truth)
                     }),
-                )
-            }
-            _ => (None, None),
-        };
+                ),
+                _ => (None, None),
+            };
         files.errors.write_all(
             format!(
                 "{n},{t},{},{},{},{},{},{},{},{},{},{}\n",
@@ -639,21 +632,5 @@ pub fn draw_skeleton(image: &mut RgbImage, camera: &Camera, joints: &Joints, col
             3,
             colour,
         );
-    }
-}
-
-/// JPEG quality of the frames the MCAP and Rerun logs carry.
-pub const LOG_JPEG_QUALITY: u8 = 85;
-
-/// Encodes a frame as JPEG into `out` (cleared first): 8-bit gray and RGB as they are (what
-/// every source gives), anything else converted to RGB.
-pub fn encode_jpeg(image: &image::DynamicImage, out: &mut Vec<u8>) -> image::ImageResult<()> {
-    out.clear();
-    let mut encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(out, LOG_JPEG_QUALITY);
-    match image {
-        image::DynamicImage::ImageLuma8(_) | image::DynamicImage::ImageRgb8(_) => {
-            encoder.encode_image(image)
-        }
-        other => encoder.encode_image(&other.to_rgb8()),
     }
 }

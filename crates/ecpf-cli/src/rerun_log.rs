@@ -20,7 +20,6 @@ use std::path::PathBuf;
 use ecpf_core::{BodyState, Camera, Joint, lift::BONES};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 
-use crate::output::encode_jpeg;
 use ecpf::run::{FrameRecord, FrameSink, RunSummary};
 use ecpf::source::{Joints, SequenceInfo};
 use ecpf::{Error, Result};
@@ -49,8 +48,6 @@ pub struct RerunLogger {
     /// The staging folder of a file recording ([`ecpf::atomic`]); dropped, it is removed.
     file: Option<ecpf::atomic::Staging>,
     cameras: Vec<(usize, Camera, String)>,
-    model: ecpf_core::BodyModel,
-    jpeg: Vec<u8>,
 }
 
 fn rerun_error(what: &str, e: impl std::fmt::Display) -> Error {
@@ -114,12 +111,6 @@ impl RerunLogger {
                     )
                 })
                 .collect(),
-            model: ecpf_core::BodyModel::new(info.body).map_err(|e| Error::Core {
-                path: PathBuf::from(&info.name),
-                location: "body".to_string(),
-                source: e,
-            })?,
-            jpeg: Vec::new(),
         };
         logger.log_static()?;
         Ok(logger)
@@ -231,10 +222,8 @@ impl FrameSink for RerunLogger {
         let err = |e| rerun_error("recording", e);
         self.stream()?.set_time_sequence("frame", record.number);
         for k in 0..self.cameras.len() {
-            let (c, _, name) = &self.cameras[k];
-            encode_jpeg(&record.frame.views[*c].image, &mut self.jpeg)
-                .map_err(|e| rerun_error("recording", e))?;
-            let image = rerun::EncodedImage::from_file_contents(self.jpeg.clone())
+            let name = &self.cameras[k].2;
+            let image = rerun::EncodedImage::from_file_contents(record.jpeg(k)?.to_vec())
                 .with_media_type(rerun::MediaType::JPEG);
             self.stream()?
                 .log(format!("world/camera/{name}"), &image)
@@ -246,13 +235,13 @@ impl FrameSink for RerunLogger {
         if let Some(truth) = record.truth {
             self.log_skeleton("truth", truth, CLASS_TRUTH)?;
         }
-        if let Some(particles) = record.tracker.particles() {
+        if let Some(particles) = record.particles {
             let step = particles.len().div_ceil(MAX_PARTICLES_DRAWN).max(1);
             let mut cloud: Vec<[f32; 3]> = Vec::new();
             for state in particles.states.iter().step_by(step) {
                 let state: &BodyState = state;
                 cloud.extend(points(
-                    &self.model.forward_kinematics(state).joints_in_world,
+                    &record.model.forward_kinematics(state).joints_in_world,
                 ));
             }
             self.stream()?

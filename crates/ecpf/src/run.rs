@@ -4,10 +4,11 @@
 //! tracker never sees it, except through an explicit `--init gt` or the `--oracle`
 //! diagnosis).
 
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use ecpf_core::{BodyState, Camera, smooth_trajectory};
+use ecpf_core::{BodyModel, BodyState, Camera, ParticleSet, STATE_DIM, smooth_trajectory};
 use ecpf_vision::{
     FrameResult, ReferenceParts, SilhouetteParams, Silhouettes, Tracker, ViewInput, luma_into,
     mask_from_precomputed_into,
@@ -62,7 +63,9 @@ impl Default for RunOptions<'_> {
     }
 }
 
-/// Everything known about one tracked frame, as a [`FrameSink`] receives it.
+/// Everything known about one tracked frame, as a [`FrameSink`] receives it. It holds data,
+/// never the tracker; what takes time to make and not every sink needs (a camera's frame as
+/// JPEG) is made on first request, once, whichever sinks ask.
 #[derive(Clone, Copy)]
 pub struct FrameRecord<'a> {
     /// The source's frame number.
@@ -80,8 +83,57 @@ pub struct FrameRecord<'a> {
     pub frame: &'a Frame,
     /// The take's cameras the tracker uses, as indices into [`crate::SequenceInfo::cameras`].
     pub cameras: &'a [usize],
-    /// The tracker after the step (its particles, model and cameras).
-    pub tracker: &'a Tracker,
+    /// The tracker's cameras, in the order of `cameras` (camera 0 of the tracker first).
+    pub rig: &'a [Camera],
+    /// The body model the estimate is a state of.
+    pub model: &'a BodyModel,
+    /// The silhouette of each tracked camera's frame as the tracker got it (255 person), in
+    /// the order of `cameras`; `None` for a take with neither masks nor a background model.
+    pub silhouettes: Option<&'a [GrayImage]>,
+    /// The joints of the frame's exemplar estimate (EC-PF's `x̂_matched,t`), world, m.
+    pub exemplar_joints: Option<&'a Joints>,
+    /// The particles after the frame's update (their states and weights).
+    pub particles: Option<&'a ParticleSet<STATE_DIM>>,
+    /// Each tracked camera's frame as JPEG, encoded on first request.
+    jpegs: &'a [OnceLock<std::result::Result<Vec<u8>, String>>],
+}
+
+/// JPEG quality of the frames [`FrameRecord::jpeg`] gives (the MCAP and Rerun logs carry
+/// them).
+pub const LOG_JPEG_QUALITY: u8 = 85;
+
+/// `image` as JPEG of quality [`LOG_JPEG_QUALITY`] into `out`: 8-bit gray and RGB as they are
+/// (what every source gives), anything else converted to RGB.
+pub fn encode_jpeg(image: &DynamicImage, out: &mut Vec<u8>) -> image::ImageResult<()> {
+    out.clear();
+    let mut encoder = image::codecs::jpeg::JpegEncoder::new_with_quality(out, LOG_JPEG_QUALITY);
+    match image {
+        DynamicImage::ImageLuma8(_) | DynamicImage::ImageRgb8(_) => encoder.encode_image(image),
+        other => encoder.encode_image(&other.to_rgb8()),
+    }
+}
+
+impl<'a> FrameRecord<'a> {
+    /// The frame of tracked camera `slot` (an index into `cameras`) as JPEG, encoded once per
+    /// frame whatever the number of sinks that ask.
+    pub fn jpeg(&self, slot: usize) -> Result<&'a [u8]> {
+        let cell = self.jpegs.get(slot).ok_or_else(|| Error::Argument {
+            name: "camera slot",
+            value: slot.to_string(),
+            expected: format!("one of the {} tracked cameras", self.cameras.len()),
+        })?;
+        let camera = self.cameras[slot];
+        let encoded = cell.get_or_init(|| {
+            let mut out = Vec::new();
+            encode_jpeg(&self.frame.views[camera].image, &mut out)
+                .map(|()| out)
+                .map_err(|e| e.to_string())
+        });
+        encoded.as_deref().map_err(|message| Error::Image {
+            path: std::path::PathBuf::from(format!("frame {} of camera {camera}", self.number)),
+            message: format!("cannot encode it as JPEG: {message}"),
+        })
+    }
 }
 
 /// Receives the tracker's output frame by frame (CSV, MCAP, Rerun, the terminal, ...).
@@ -547,6 +599,12 @@ fn track_frames(
                 truth,
             });
         }
+        let exemplar_joints = result
+            .exemplar
+            .as_ref()
+            .map(|e| tracker.model().forward_kinematics(&e.state).joints_in_world);
+        let jpegs: Vec<OnceLock<std::result::Result<Vec<u8>, String>>> =
+            cameras.iter().map(|_| OnceLock::new()).collect();
         sink.frame(&FrameRecord {
             number,
             time_s,
@@ -555,7 +613,12 @@ fn track_frames(
             truth: truth.as_ref(),
             frame: &frame,
             cameras,
-            tracker,
+            rig: tracker.cameras(),
+            model: tracker.model(),
+            silhouettes: have_masks.then_some(masks.as_slice()),
+            exemplar_joints: exemplar_joints.as_ref(),
+            particles: tracker.particles(),
+            jpegs: &jpegs,
         })?;
         state.per_frame.push(error);
         state.done += 1;
