@@ -48,7 +48,7 @@ fn every_zero_is_an_error() {
         ..FrameSelection::default()
     };
     let m = message(s.apply(1, 10).unwrap_err());
-    assert!(m.contains("--every"), "{m}");
+    assert!(m.contains("selection.every"), "{m}");
 }
 
 #[test]
@@ -58,14 +58,17 @@ fn range_beyond_the_take_names_the_takes_range() {
         ..FrameSelection::default()
     };
     let m = message(s.apply(1, 400).unwrap_err());
-    assert!(m.contains("--frames") && m.contains("1..400"), "{m}");
+    assert!(
+        m.contains("selection.frames") && m.contains("1..400"),
+        "{m}"
+    );
 
     let s = FrameSelection {
         drop: vec![(0, 3)],
         ..FrameSelection::default()
     };
     let m = message(s.apply(1, 400).unwrap_err());
-    assert!(m.contains("--drop") && m.contains("1..400"), "{m}");
+    assert!(m.contains("selection.drop") && m.contains("1..400"), "{m}");
 }
 
 #[test]
@@ -76,7 +79,7 @@ fn dropping_everything_is_an_error() {
         every: None,
     };
     let m = message(s.apply(1, 100).unwrap_err());
-    assert!(m.contains("--drop"), "{m}");
+    assert!(m.contains("selection.drop"), "{m}");
 }
 
 #[test]

@@ -406,7 +406,7 @@ fn synth_command(args: &SynthArgs) -> anyhow::Result<()> {
     let info = take.info().clone();
     let frames = selection
         .apply(info.frame_start, info.frame_count)
-        .map_err(bad)?;
+        .map_err(|e| bad(flag_terms(e)))?;
     write_sequence(
         &mut take,
         &frames,
@@ -1033,7 +1033,7 @@ fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         .selection()
         .map_err(bad)?
         .apply(info.frame_start, info.frame_count)
-        .map_err(bad)?;
+        .map_err(|e| bad(flag_terms(e)))?;
     let cameras = parse_cameras(&args.cameras, info.cameras.len())?;
     check_outputs(args)?;
     let filter = tracker_config.filter;
@@ -1173,9 +1173,37 @@ impl FrameSink for OutputsThenResults<'_> {
     }
 }
 
+/// The library's error with what it names in its own terms (`selection.drop`, `init`) named
+/// by the flag that set it (`--drop`, `--init gt`).
+fn flag_terms(e: Error) -> Error {
+    match e {
+        Error::Argument {
+            name,
+            value,
+            expected,
+        } => {
+            let (name, value) = match name {
+                "selection.frames" => ("--frames", value),
+                "selection.drop" => ("--drop", value),
+                "selection.every" => ("--every", value),
+                "init" => ("--init", "gt".to_string()),
+                "oracle" => ("--oracle", value),
+                other => (other, value),
+            };
+            Error::Argument {
+                name,
+                value,
+                expected,
+            }
+        }
+        other => other,
+    }
+}
+
 /// A run's error: reading the take's files is the input's fault (exit 2), writing outputs is
 /// judged as [`output_error`].
 fn run_error(e: Error) -> anyhow::Error {
+    let e = flag_terms(e);
     match &e {
         Error::Io { path, .. } if !path.exists() || path.is_dir() => bad(e),
         Error::Io { .. } => output_error(e),
@@ -1343,7 +1371,7 @@ fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
         selections.push(
             c.selection
                 .apply(info.frame_start, info.frame_count)
-                .map_err(bad)?,
+                .map_err(|e| bad(flag_terms(e)))?,
         );
     }
     if let Some(dir) = &args.out {

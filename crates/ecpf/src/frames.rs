@@ -61,8 +61,9 @@ pub fn parse_range(arg_name: &'static str, text: &str) -> Result<(i64, i64)> {
 
 impl FrameSelection {
     /// The source frame numbers kept, in increasing order, for a take of `frame_count` frames
-    /// numbered from `frame_start`. Errors (naming the flag) when a range is reversed or lies
-    /// outside the take, when `every` is 0, or when nothing remains.
+    /// numbered from `frame_start`. Errors (naming the field: `selection.frames`,
+    /// `selection.drop`, `selection.every`) when a range is reversed or lies outside the take,
+    /// when `every` is 0, or when nothing remains.
     pub fn apply(&self, frame_start: i64, frame_count: usize) -> Result<Vec<i64>> {
         let last = i64::try_from(frame_count)
             .ok()
@@ -94,13 +95,13 @@ impl FrameSelection {
 
         let (lo, hi) = match self.frames {
             Some(range) => {
-                inside("--frames", range)?;
+                inside("selection.frames", range)?;
                 range
             }
             None => (frame_start, last),
         };
         for &range in &self.drop {
-            inside("--drop", range)?;
+            inside("selection.drop", range)?;
         }
         let kept: Vec<i64> = (lo..=hi)
             .filter(|n| !self.drop.iter().any(|&(a, b)| (a..=b).contains(n)))
@@ -113,7 +114,7 @@ impl FrameSelection {
                 .collect::<Vec<_>>()
                 .join(" ");
             return Err(Error::Argument {
-                name: "--drop",
+                name: "selection.drop",
                 value,
                 expected: format!("to leave at least one of the frames {lo}..{hi}"),
             });
@@ -121,7 +122,7 @@ impl FrameSelection {
         match self.every {
             None | Some(1) => Ok(kept),
             Some(0) => Err(Error::Argument {
-                name: "--every",
+                name: "selection.every",
                 value: "0".to_string(),
                 expected: "a step K ≥ 1 (keep every K-th frame)".to_string(),
             }),

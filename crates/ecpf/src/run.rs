@@ -484,11 +484,11 @@ fn track_frames(
     match options.init {
         InitMode::GroundTruth => {
             let joints = source.ground_truth(first)?.ok_or_else(|| Error::Argument {
-                name: "--init",
-                value: "gt".to_string(),
+                name: "init",
+                value: "from the ground truth".to_string(),
                 expected: format!("a take with ground truth for its first frame ({first})"),
             })?;
-            let state = tracker_model_ik(tracker, &joints, "--init", "gt")?;
+            let state = tracker_model_ik(tracker, &joints, "init", "from the ground truth")?;
             tracker.initialize(&state)?;
         }
         InitMode::Auto => {
@@ -548,13 +548,13 @@ fn track_frames(
             let joints = source
                 .ground_truth(number)?
                 .ok_or_else(|| Error::Argument {
-                    name: "--oracle",
+                    name: "oracle",
                     value: oracle_name(&parts),
                     expected: format!(
                         "a take with ground truth for every frame (not frame {number})"
                     ),
                 })?;
-            let reference = tracker_model_ik(tracker, &joints, "--oracle", &oracle_name(&parts))?;
+            let reference = tracker_model_ik(tracker, &joints, "oracle", &oracle_name(&parts))?;
             tracker.set_exemplar_reference(&reference, parts);
         }
         let result = tracker.step_at(&inputs, time_s)?;
@@ -627,7 +627,7 @@ fn track_frames(
 }
 
 /// The tracker's body state for ground-truth `joints`, by IK; the error names `option` and its
-/// `value`, the flag that asked for it.
+/// `value`, the [`RunOptions`] field that asked for it.
 fn tracker_model_ik(
     tracker: &Tracker,
     joints: &Joints,
