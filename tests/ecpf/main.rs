@@ -6,6 +6,7 @@ mod common;
 pub use common::*;
 
 mod bvh;
+mod eval;
 mod exemplars;
 mod faults;
 mod frames;

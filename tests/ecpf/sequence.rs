@@ -405,7 +405,10 @@ fn writer_leaves_nothing_behind_when_the_source_fails() {
         &mut source,
         &[10, 11, 12],
         &out,
-        &WriteOptions { force: true },
+        &WriteOptions {
+            force: true,
+            ..WriteOptions::default()
+        },
     )
     .unwrap_err();
     assert_eq!(Sequence::open(&out).unwrap().info().frame_count, 2);
@@ -421,7 +424,16 @@ fn writer_replaces_only_a_folder_it_wrote_and_only_when_forced() {
     let mut source = memory_source();
     // A folder ecpf did not write is never replaced, even when forced.
     for force in [false, true] {
-        let e = write_sequence(&mut source, &[10, 11], &out, &WriteOptions { force }).unwrap_err();
+        let e = write_sequence(
+            &mut source,
+            &[10, 11],
+            &out,
+            &WriteOptions {
+                force,
+                ..WriteOptions::default()
+            },
+        )
+        .unwrap_err();
         assert_has(&e.to_string(), &["take", "keep.txt", "did not write"]);
         assert_eq!(fs::read_to_string(out.join("keep.txt")).unwrap(), "mine");
         assert!(leftovers(scratch.path()).is_empty());
@@ -436,7 +448,10 @@ fn writer_replaces_only_a_folder_it_wrote_and_only_when_forced() {
         &mut source,
         &[10, 11, 12],
         &out,
-        &WriteOptions { force: true },
+        &WriteOptions {
+            force: true,
+            ..WriteOptions::default()
+        },
     )
     .unwrap();
     assert_eq!(Sequence::open(&out).unwrap().info().frame_count, 3);
@@ -448,7 +463,18 @@ fn writer_replaces_only_a_folder_it_wrote_and_only_when_forced() {
     write_sequence(&mut source, &[10], &empty, &WriteOptions::default()).unwrap();
     let file = scratch.path().join("file");
     fs::write(&file, "x").unwrap();
-    assert!(write_sequence(&mut source, &[10], &file, &WriteOptions { force: true }).is_err());
+    assert!(
+        write_sequence(
+            &mut source,
+            &[10],
+            &file,
+            &WriteOptions {
+                force: true,
+                ..WriteOptions::default()
+            }
+        )
+        .is_err()
+    );
 }
 
 #[test]

@@ -60,8 +60,10 @@ pub struct BuildParams {
     pub frames_per_motion: usize,
     /// The built-in training takes.
     pub motions: Vec<TrainingTake>,
-    /// Also train on the CMU takes [`CMU_TRAINING`].
+    /// Also train on motion capture: the training frames of the files `cmu_files` names.
     pub include_cmu: bool,
+    /// The motion capture files trained on ([`crate::mocap::CMU`]'s names).
+    pub cmu_files: Vec<&'static str>,
     /// Also train on every take's mirror image.
     pub mirror: bool,
     /// Exemplars kept.
@@ -89,6 +91,7 @@ impl Default for BuildParams {
             frames_per_motion: training.frames_per_motion,
             motions: training.motions,
             include_cmu: training.include_cmu,
+            cmu_files: training.cmu_files,
             mirror: training.mirror,
             target: 3600,
             holdout: 200,
@@ -105,6 +108,7 @@ impl BuildParams {
         TrainingOptions {
             motions: self.motions.clone(),
             include_cmu: self.include_cmu,
+            cmu_files: self.cmu_files.clone(),
             mirror: self.mirror,
             frames_per_motion: self.frames_per_motion,
         }
@@ -306,7 +310,12 @@ pub fn canonical_exemplars() -> Result<ExemplarSet> {
     standing[dof::ROOT_Z] = l.calf + l.thigh + model.shape().ankle_height_m();
     standing[dof::L_SHOULDER_ABD] = 1.2;
     standing[dof::R_KNEE_FLEX] = 0.8;
-    let (name, text) = CMU_TRAINING[0];
+    let file = crate::mocap::file(CMU_TRAINING[0]).ok_or_else(|| Error::Argument {
+        name: "canonical exemplar",
+        value: CMU_TRAINING[0].to_string(),
+        expected: "a motion capture file of data/mocap/cmu".to_string(),
+    })?;
+    let (name, text) = (file.name, file.text);
     let bvh = crate::bvh::Bvh::parse(text, Path::new(name))?;
     let import = crate::bvh::BvhImport::default();
     let map = crate::bvh::JointMap::generic();

@@ -3,10 +3,10 @@
 //! - **Built-in motions** ([`crate::gait`]): walking, jogging, turning and stop-and-go with
 //!   seeds outside [`EVALUATION_SEEDS`] (other subjects, phases, speeds and arm swings than
 //!   the evaluation takes). [`TrainingOptions::validate`] refuses an evaluation seed.
-//! - **Motion capture** compiled into the library from the repository's `data/mocap/cmu/`
-//!   ([`CMU_TRAINING`], CMU's terms in `data/mocap/cmu/LICENSE.txt`), so that a clone, an
-//!   installed binary and any working folder train on the same bytes. [`CMU_EVALUATION_FILE`]
-//!   (the hop with a spin) is never trained on.
+//! - **Motion capture** compiled into the library ([`crate::mocap`]), so that a clone, an
+//!   installed binary and any working folder train on the same bytes: the training frames of
+//!   the files [`TrainingOptions::cmu_files`] names. Frames kept for evaluation are never
+//!   trained on (the hop with a spin, `131_03`, is kept apart whole).
 //! - Each take also as its **mirror image** ([`ecpf_core::BodyModel::mirrored`]: left and
 //!   right swapped). A take that circles one way leans into its turn by several degrees, and a
 //!   person may turn either way.
@@ -23,21 +23,11 @@ use crate::error::{Error, Result};
 use crate::gait::{self, Motion, MotionParams};
 use crate::synth::{EVALUATION_SEEDS, subject_shape};
 
-/// The CMU takes trained on, by file name, with their text (compiled in from
-/// `data/mocap/cmu/`).
-pub const CMU_TRAINING: [(&str, &str); 2] = [
-    (
-        "131_01.bvh",
-        include_str!("../../../data/mocap/cmu/131_01.bvh"),
-    ),
-    (
-        "131_02.bvh",
-        include_str!("../../../data/mocap/cmu/131_02.bvh"),
-    ),
-];
+/// The motion capture files the default set trains on (their training frames, see
+/// [`crate::mocap::CMU`]).
+pub const CMU_TRAINING: [&str; 2] = ["131_01.bvh", "131_02.bvh"];
 
-/// The CMU take rendered for evaluation (`ecpf synth --bvh data/mocap/cmu/131_03.bvh`); never
-/// trained on.
+/// The CMU take rendered for evaluation; never trained on.
 pub const CMU_EVALUATION_FILE: &str = "131_03.bvh";
 
 /// One built-in training take: a motion and its seed.
@@ -54,8 +44,10 @@ pub struct TrainingTake {
 pub struct TrainingOptions {
     /// The built-in training takes.
     pub motions: Vec<TrainingTake>,
-    /// Also train on [`CMU_TRAINING`].
+    /// Also train on the motion capture files [`TrainingOptions::cmu_files`] names.
     pub include_cmu: bool,
+    /// The motion capture files trained on (their training frames).
+    pub cmu_files: Vec<&'static str>,
     /// Also train on every take's mirror image.
     pub mirror: bool,
     /// Poses taken evenly over each take.
@@ -75,6 +67,7 @@ impl Default for TrainingOptions {
         Self {
             motions,
             include_cmu: true,
+            cmu_files: CMU_TRAINING.to_vec(),
             mirror: true,
             frames_per_motion: 48,
         }
@@ -116,14 +109,36 @@ impl TrainingOptions {
         Ok(())
     }
 
-    /// The training files' names and their FNV-1a digests, for the cache key.
-    pub fn files(&self) -> Vec<(&'static str, u64)> {
+    /// The motion capture files trained on, with their training frames.
+    pub fn mocap(&self) -> Result<Vec<&'static crate::mocap::MocapFile>> {
         if !self.include_cmu {
-            return Vec::new();
+            return Ok(Vec::new());
         }
-        CMU_TRAINING
+        self.cmu_files
             .iter()
-            .map(|(name, text)| (*name, crate::exemplars::fnv1a64(text.as_bytes())))
+            .map(|name| {
+                crate::mocap::file(name)
+                    .filter(|f| !f.training.is_empty())
+                    .ok_or_else(|| Error::Argument {
+                        name: "motion capture file",
+                        value: (*name).to_string(),
+                        expected: "a file of data/mocap/cmu with training frames".to_string(),
+                    })
+            })
+            .collect()
+    }
+
+    /// The training files' names and the FNV-1a digests of their text and training frames,
+    /// for the cache key.
+    pub fn files(&self) -> Vec<(&'static str, u64)> {
+        self.mocap()
+            .unwrap_or_default()
+            .iter()
+            .map(|f| {
+                let mut bytes = f.text.as_bytes().to_vec();
+                bytes.extend_from_slice(format!("{:?}", f.training).as_bytes());
+                (f.name, crate::exemplars::fnv1a64(&bytes))
+            })
             .collect()
     }
 }
@@ -142,6 +157,8 @@ pub fn motion_name(motion: Motion) -> &'static str {
 struct Take {
     label: String,
     model: BodyModel,
+    /// The source frame of `states[0]` (for the labels).
+    first_frame: usize,
     states: Vec<BodyState>,
 }
 
@@ -163,11 +180,13 @@ fn load_takes(options: &TrainingOptions) -> Result<Vec<Take>> {
         takes.push(Take {
             label,
             model,
+            first_frame: 0,
             states,
         });
     }
-    if options.include_cmu {
-        for (name, text) in CMU_TRAINING {
+    for file in options.mocap()? {
+        {
+            let (name, text) = (file.name, file.text);
             let path = std::path::PathBuf::from("data/mocap/cmu").join(name);
             let bvh = Bvh::parse(text, &path)?;
             let import = BvhImport::default();
@@ -177,10 +196,12 @@ fn load_takes(options: &TrainingOptions) -> Result<Vec<Take>> {
             let label = format!("cmu {stem}");
             let model = body_model(shape, &label)?;
             let states = bvh_states(&bvh, &import, &map, &model)?;
+            let end = file.training.end.min(states.len());
             takes.push(Take {
                 label,
                 model,
-                states,
+                first_frame: file.training.start,
+                states: states[file.training.start.min(end)..end].to_vec(),
             });
         }
     }
@@ -208,6 +229,7 @@ fn mirrored_take(take: &Take) -> Result<Take> {
     Ok(Take {
         label: format!("{} mirrored", take.label),
         model: take.model.clone(),
+        first_frame: take.first_frame,
         states,
     })
 }
@@ -238,14 +260,14 @@ pub fn training_poses(
             training.poses.push(TrainingPose {
                 body,
                 state: take.states[frame],
-                label: format!("{} frame {frame}", take.label),
+                label: format!("{} frame {}", take.label, take.first_frame + frame),
             });
         }
         for frame in even_frames(take.states.len(), options.frames_per_motion, true) {
             held.poses.push(TrainingPose {
                 body,
                 state: take.states[frame],
-                label: format!("{} frame {frame}", take.label),
+                label: format!("{} frame {}", take.label, take.first_frame + frame),
             });
         }
     }

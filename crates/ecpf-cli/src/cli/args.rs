@@ -293,3 +293,32 @@ pub(super) struct EdgesArgs {
     #[arg(long)]
     pub(super) force: bool,
 }
+
+#[derive(Args, Debug)]
+pub(super) struct EvalArgs {
+    /// Only these takes (comma-separated names; default: all).
+    #[arg(long, value_name = "NAMES")]
+    pub(super) takes: Option<String>,
+    /// Only EC-PF, started from the truth with the body given (a quick look).
+    #[arg(long)]
+    pub(super) quick: bool,
+    /// Where the takes' folders are written once and read from [default: the cache folder's
+    /// `eval/`].
+    #[arg(long, value_name = "DIR")]
+    pub(super) work: Option<PathBuf>,
+    /// Exemplar set file (default: the built-in set).
+    #[arg(long, value_name = "FILE")]
+    pub(super) exemplars: Option<PathBuf>,
+    /// A TOML file of tuning parameters.
+    #[arg(long, value_name = "FILE")]
+    pub(super) config: Option<PathBuf>,
+    /// Print the rows as JSON on stdout.
+    #[arg(long)]
+    pub(super) json: bool,
+    /// Write the table (table.md, table.json) into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub(super) out: Option<PathBuf>,
+    /// Replace an existing output folder.
+    #[arg(long)]
+    pub(super) force: bool,
+}

@@ -9,9 +9,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use args::{CompareArgs, EdgesArgs, ExemplarsCommand, RunArgs, SynthArgs};
+use args::{CompareArgs, EdgesArgs, EvalArgs, ExemplarsCommand, RunArgs, SynthArgs};
 use compare::compare_command;
 use edges::edges_command;
+use eval::eval_command;
 use exemplars::{config_command, exemplars_command};
 use failure::BadInput;
 use run::run_command;
@@ -20,6 +21,7 @@ use synth::synth_command;
 mod args;
 mod compare;
 mod edges;
+mod eval;
 mod exemplars;
 mod failure;
 mod interrupt;
@@ -55,6 +57,9 @@ enum Command {
     Synth(SynthArgs),
     /// Write the Canny-like edge map of an image (to tune thresholds on your footage).
     Edges(EdgesArgs),
+    /// Run EC-PF, PF and APF on the evaluation suite (held-out motion capture rendered by a
+    /// renderer that is not the tracker's, without masks) and print the table.
+    Eval(EvalArgs),
 }
 
 /// The error and its causes on one line, leaving out causes whose text the line already holds
@@ -84,6 +89,7 @@ pub fn main() -> ExitCode {
         Command::Exemplars(command) => exemplars_command(command),
         Command::Synth(args) => synth_command(args).map(|()| ExitCode::SUCCESS),
         Command::Edges(args) => edges_command(args).map(|()| ExitCode::SUCCESS),
+        Command::Eval(args) => eval_command(args),
     };
     match result {
         Ok(code) => code,

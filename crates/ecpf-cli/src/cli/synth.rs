@@ -61,7 +61,10 @@ pub(super) fn synth_command(args: &SynthArgs) -> anyhow::Result<()> {
         &mut take,
         &frames,
         &args.out,
-        &WriteOptions { force: args.force },
+        &WriteOptions {
+            force: args.force,
+            ..WriteOptions::default()
+        },
     )
     .map_err(|e| match &e {
         // A failure to write (disk full, permissions) is not the input's fault; an output

@@ -60,4 +60,4 @@ pub use folder::Sequence;
 pub use ground_truth::{parse_ground_truth_csv, read_ground_truth_csv};
 pub use images::{decode_frame, decode_mask, probe_image};
 pub use manifest::{CameraManifest, FramePattern, Manifest};
-pub use write::{WriteOptions, write_sequence};
+pub use write::{FrameFormat, WriteOptions, write_sequence};

@@ -19,6 +19,52 @@ use crate::source::{FrameSource, Joints, SequenceInfo};
 pub struct WriteOptions {
     /// Replace an existing non-empty folder (only once the new one is complete).
     pub force: bool,
+    /// How frames and background frames are stored (masks are always PNG).
+    pub frame_format: FrameFormat,
+}
+
+/// The file format of written frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum FrameFormat {
+    /// Lossless PNG, `%06d.png`.
+    #[default]
+    Png,
+    /// JPEG of this quality (1–100), `%06d.jpg`: what a camera or a video's frames give.
+    Jpeg {
+        /// The encoder's quality.
+        quality: u8,
+    },
+}
+
+impl FrameFormat {
+    fn extension(self) -> &'static str {
+        match self {
+            FrameFormat::Png => "png",
+            FrameFormat::Jpeg { .. } => "jpg",
+        }
+    }
+}
+
+/// Writes `image` to `path` in `format`.
+fn write_image(path: &Path, image: &DynamicImage, format: FrameFormat) -> Result<()> {
+    let FrameFormat::Jpeg { quality } = format else {
+        return write_png(path, image);
+    };
+    let file = fs::File::create(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut w = BufWriter::new(file);
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut w, quality.clamp(1, 100))
+        .encode_image(image)
+        .map_err(|e| Error::Image {
+            path: path.to_path_buf(),
+            message: format!("cannot encode the JPEG: {e}"),
+        })?;
+    w.flush().map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Writes frames `frames` of `source` as a sequence folder `dir`.
@@ -49,7 +95,7 @@ pub fn write_sequence(
     let info = source.info().clone();
     check_selection(&info, frames)?;
     let staging = stage_dir(dir, options.force, "synth")?;
-    write_into(source, &info, frames, staging.path())?;
+    write_into(source, &info, frames, staging.path(), options.frame_format)?;
     staging.commit_dir(options.force)
 }
 
@@ -120,12 +166,21 @@ pub(super) fn write_into(
     info: &SequenceInfo,
     frames: &[i64],
     tmp: &Path,
+    format: FrameFormat,
 ) -> Result<()> {
-    let pattern = |folder: &str| format!("{folder}/%06d.png");
+    let ext = format.extension();
+    let pattern = |folder: &str| format!("{folder}/%06d.{ext}");
+    let mask_pattern = |folder: &str| format!("{folder}/%06d.png");
     let names: Vec<String> = (1..=info.cameras.len())
         .map(|i| format!("cam{i}"))
         .collect();
     let frame_pattern = FramePattern {
+        text: format!("%06d.{ext}"),
+        prefix: String::new(),
+        width: 6,
+        suffix: format!(".{ext}"),
+    };
+    let mask_file = FramePattern {
         text: "%06d.png".to_string(),
         prefix: String::new(),
         width: 6,
@@ -165,7 +220,7 @@ pub(super) fn write_into(
                     image.width(),
                     image.height(),
                 )?;
-                write_png(&path, &image)?;
+                write_image(&path, &image, format)?;
             }
         }
     }
@@ -191,11 +246,11 @@ pub(super) fn write_into(
             let path = tmp.join(&names[c]).join(frame_pattern.format(written));
             let image = storable(view.image);
             size_check(&path, camera, "frame", image.width(), image.height())?;
-            write_png(&path, &image)?;
+            write_image(&path, &image, format)?;
             if info.has_masks {
                 let path = tmp
                     .join(format!("{}_fg", names[c]))
-                    .join(frame_pattern.format(written));
+                    .join(mask_file.format(written));
                 let Some(mask) = view.mask else {
                     return Err(Error::Invalid {
                         path,
@@ -270,7 +325,7 @@ pub(super) fn write_into(
                 background: (info.background_count > 0).then(|| pattern(&format!("{name}_bg"))),
                 background_count: (info.background_count > 0)
                     .then_some(info.background_count as u64),
-                masks: info.has_masks.then(|| pattern(&format!("{name}_fg"))),
+                masks: info.has_masks.then(|| mask_pattern(&format!("{name}_fg"))),
             }
         })
         .collect();
