@@ -28,11 +28,11 @@ pub use estimate::{
     ShapeFeatures, shape_features_into, shape_features_turned_into,
 };
 pub use exemplar::build::{
-    BuildReport, Candidate, HeldOutCoverage, JOINT_MARGIN_PX, REFERENCE_STATURE_M, Selection,
-    SelectionParams, TrainingPose, TrainingPoses, VIEW_DESCRIPTOR_LEN, ViewGrid,
-    build_exemplar_set, placed, select_views, view_descriptor,
+    BuildReport, Candidate, HeldOutCoverage, JOINT_MARGIN_PX, REFERENCE_STATURE_M, TrainingPose,
+    TrainingPoses, VIEW_DESCRIPTOR_LEN, ViewGrid, build_exemplar_set, placed, view_descriptor,
 };
 pub use exemplar::render::{EXEMPLAR_BACKGROUND, render_exemplar, render_exemplar_with};
+pub use exemplar::select::{Selection, SelectionParams, select_views};
 pub use exemplar::set::{
     EXEMPLAR_FORMAT_VERSION, EXEMPLAR_MAGIC, Exemplar, ExemplarSet, ExemplarView,
     MAX_EXEMPLAR_POINTS,

@@ -5,8 +5,10 @@
 //! - [`render`]: one exemplar rendered from a pose and a camera with the frames' feature
 //!   pipeline;
 //! - [`build`]: a whole set chosen from training poses in a grid of views, without a matrix of
-//!   pairwise distances.
+//!   pairwise distances;
+//! - [`select`]: the choice of the views a build keeps, k-medoids within each heading.
 
 pub mod build;
 pub mod render;
+pub mod select;
 pub mod set;

@@ -1,0 +1,122 @@
+//! Step 3 of the pipeline, eq. (11): the distance between two shape contexts
+//! ([`descriptor_distance`]) and the matrix of them between two point sets
+//! ([`cost_matrix_into`]), the cost that the bipartite matching of eq. (12) minimises.
+
+use super::ShapeContexts;
+use crate::{Result, VisionError};
+
+#[cfg(feature = "rayon")]
+use rayon::prelude::*;
+
+/// Work (descriptor pairs × bins) from which [`cost_matrix_into`] goes parallel.
+#[cfg(feature = "rayon")]
+const PAR_MIN_COST_WORK: usize = 1 << 18;
+
+/// Lanes of the distance kernel's accumulators.
+const LANES: usize = 8;
+
+/// Eq. (11) between two descriptors given as interleaved bin vectors and their bin norms:
+/// `½ Σ_k ‖a_k − b_k‖² / (‖a_k‖ + ‖b_k‖)`. The denominator gets `f32::MIN_POSITIVE` added, which
+/// turns the 0/0 of two empty bins into 0 and changes no other term (any non-empty bin has a
+/// norm far above 1e-31). Exactly symmetric in its two descriptors (same operations in the
+/// same order). Written as plain loops over fixed-size chunks so that it vectorises.
+#[inline]
+pub(crate) fn descriptor_cost(a: &[f32], an: &[f32], b: &[f32], bn: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 2 * LANES];
+    let mut a_it = a.chunks_exact(2 * LANES);
+    let mut b_it = b.chunks_exact(2 * LANES);
+    let mut an_it = an.chunks_exact(LANES);
+    let mut bn_it = bn.chunks_exact(LANES);
+    for (((ac, bc), anc), bnc) in (&mut a_it).zip(&mut b_it).zip(&mut an_it).zip(&mut bn_it) {
+        let mut inv = [0.0f32; LANES];
+        for l in 0..LANES {
+            inv[l] = 1.0 / (anc[l] + bnc[l] + f32::MIN_POSITIVE);
+        }
+        for l in 0..2 * LANES {
+            let d = ac[l] - bc[l];
+            acc[l] += d * d * inv[l / 2];
+        }
+    }
+    let (ar, br) = (a_it.remainder(), b_it.remainder());
+    for (l, (&anr, &bnr)) in an_it.remainder().iter().zip(bn_it.remainder()).enumerate() {
+        let dx = ar[2 * l] - br[2 * l];
+        let dy = ar[2 * l + 1] - br[2 * l + 1];
+        acc[l] += (dx * dx + dy * dy) / (anr + bnr + f32::MIN_POSITIVE);
+    }
+    let mut s = 0.0f32;
+    for v in acc {
+        s += v;
+    }
+    0.5 * s
+}
+
+/// Eq. (11) distance between descriptor `i` of `a` and descriptor `j` of `b`:
+/// `d = ½ Σ_k ‖h_i^k − h_j^k‖² / (‖h_i^k‖ + ‖h_j^k‖)`, with 0/0 terms = 0. Dimensionless,
+/// ≥ 0, symmetric, 0 for identical descriptors.
+///
+/// # Errors
+/// [`VisionError::DimensionMismatch`] if the bin layouts differ or an index is out of range.
+pub fn descriptor_distance(
+    a: &ShapeContexts,
+    i: usize,
+    b: &ShapeContexts,
+    j: usize,
+) -> Result<f64> {
+    a.check_compatible(b, "shape context bins")?;
+    let oob = |what, n: usize, got: usize| VisionError::DimensionMismatch {
+        what,
+        expected: format!("index < {n}"),
+        got: got.to_string(),
+    };
+    let (ad, an) = a
+        .descriptor(i)
+        .zip(a.bin_norms(i))
+        .ok_or_else(|| oob("descriptor index into a", a.len(), i))?;
+    let (bd, bn) = b
+        .descriptor(j)
+        .zip(b.bin_norms(j))
+        .ok_or_else(|| oob("descriptor index into b", b.len(), j))?;
+    Ok(f64::from(descriptor_cost(ad, an, bd, bn)))
+}
+
+/// The `a.len() × b.len()` matrix of eq. (11) distances, row-major
+/// (`out[i * b.len() + j] = d(a_i, b_j)`), into `out` (cleared and resized; no allocation once
+/// it has the capacity). `f64` so that an assignment solver can consume it directly; values
+/// are computed in `f32` (relative error ≈ 1e-6). Rows are split over rayon when the matrix
+/// is large (≥ 2¹⁸ bin terms, e.g. 100 × 100 × 60); the result is identical either way. Either side empty gives an
+/// empty matrix.
+///
+/// # Errors
+/// [`VisionError::DimensionMismatch`] if `a` and `b` were computed with different bin layouts
+/// (`out` is then empty).
+pub fn cost_matrix_into(a: &ShapeContexts, b: &ShapeContexts, out: &mut Vec<f64>) -> Result<()> {
+    out.clear();
+    a.check_compatible(b, "shape context bins")?;
+    let (n, m, bins) = (a.len(), b.len(), a.bins());
+    if n == 0 || m == 0 {
+        return Ok(());
+    }
+    out.resize(n * m, 0.0);
+    let fill_row = |i: usize, row: &mut [f64]| {
+        let ad = &a.data[i * 2 * bins..(i + 1) * 2 * bins];
+        let an = &a.norms[i * bins..(i + 1) * bins];
+        for ((o, bd), bn) in row
+            .iter_mut()
+            .zip(b.data.chunks_exact(2 * bins))
+            .zip(b.norms.chunks_exact(bins))
+        {
+            *o = f64::from(descriptor_cost(ad, an, bd, bn));
+        }
+    };
+    #[cfg(feature = "rayon")]
+    if n * m * bins >= PAR_MIN_COST_WORK {
+        out.par_chunks_mut(m)
+            .enumerate()
+            .for_each(|(i, row)| fill_row(i, row));
+        return Ok(());
+    }
+    for (i, row) in out.chunks_exact_mut(m).enumerate() {
+        fill_row(i, row);
+    }
+    Ok(())
+}
