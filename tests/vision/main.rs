@@ -9,6 +9,7 @@ mod golden;
 mod likelihood;
 mod raster;
 mod shape_context;
+mod shortlist;
 mod tps;
 
 /// Absolute path of a file under the repository's `tests/data/`.
