@@ -13,21 +13,25 @@
 //! sides of the body's projection (the outermost rows and columns of its cylinders' end caps)
 //! with those of the mask ([`SilhouetteExtent`]): `extent = weight · Σ ½ min((Δ/σ)², max_z²)`
 //! over top, bottom, left and right, with `Δ` the side's miss in pixels and `σ`
-//! [`ExtentParams::sigma_px`]. A side of the mask on the image border may be cut off, so the model
-//! is charged there only for stopping short of it; `max_z` bounds what a wrong side costs (a
-//! shadow under the feet, a limb lost in a real mask). On the built-in `walk` at the truth
-//! (weight 1), 10 cm nearer costs 1.3 and 10 cm further 0.5, where the other image terms
-//! together gain 0.1 and lose 0.8; the rendered mask's sides lie within 0.3 px of the
-//! cylinders' on average, its top 1.1 px below theirs. An image term, it counts per camera.
+//! [`ExtentParams::sigma_px`]. A side of the mask on the image border may be cut off, so the
+//! model is charged there only for stopping short of it; `max_z` bounds what a wrong side costs
+//! (a shadow under the feet, a limb lost in a real mask). An image term, it counts per camera.
 //! The tracker judges a lost track by the SSDs alone
-//! ([`ImageLikelihood::penalty_besides_ssd`]): counted there, the term's few units
-//! re-initialised seven tracks of the nine held-apart takes that had held without it. On those
-//! takes weight 0.3 (`max_z` 6) took the sum of EC-PF's mean errors from 1 046 / 1 037 /
-//! 1 018 to 980 / 1 017 / 1 009 mm (particle seeds 0 / 1 / 2, still counted in the lost test),
-//! and `walk` from 120 to 113 mm (pelvis depth 87 to 83 mm); `max_z` 3 gave 990 / 1 034 /
-//! 1 014, weight 0.15 gave 1 019, 0.5 1 013 and 1 1 002 (seed 0), and weight 3 155 mm on
-//! `walk`: the sharper the term, the harder it pulls a wrongly posed body to the right size.
+//! ([`ImageLikelihood::penalty_besides_ssd`](super::ImageLikelihood::penalty_besides_ssd)),
+//! without this term.
 //!
+//! It is on by default with weight 0.3, `σ` 2 px and `max_z` 6: it took the nine held-apart
+//! takes from 1 046 / 1 037 / 1 018 to 980 / 1 017 / 1 009 mm and `walk` from 120 to 113 mm,
+//! and counted in the lost-track test it re-initialised seven tracks that had held without it;
+//! the measurements are in `docs/EXPERIMENTS.md`.
+//!
+//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on the built-in
+//! `walk` at the truth (weight 1), 10 cm nearer costs 1.3 and 10 cm further 0.5, where the other
+//! image terms together gain 0.1 and lose 0.8; the rendered mask's sides lie within 0.3 px of
+//! the cylinders' on average, its top 1.1 px below theirs. With weight 0.3 the pelvis depth on
+//! `walk` went from 87 to 83 mm; `max_z` 3 gave 990 / 1 034 / 1 014, weight 0.15 gave 1 019, 0.5
+//! 1 013 and 1 1 002 (seed 0), and weight 3 155 mm on `walk`: the sharper the term, the harder it
+//! pulls a wrongly posed body to the right size.
 
 use ecpf_core::{Pt3, Real};
 use image::GrayImage;

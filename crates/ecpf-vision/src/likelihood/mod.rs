@@ -13,17 +13,19 @@
 //! samples are spaced evenly between them in the undistorted image (then distorted when the
 //! lens is), in `f32`. The spacing follows the segment's length in pixels at its nearer end. A
 //! segment with a contour end or corner at or behind the camera plane counts all its samples
-//! as misses.
+//! as misses. Points that fall outside the image read `p = 0`, so a body that leaves the image
+//! is penalised rather than ignored. Self-occlusion is not modelled by default (as in the paper
+//! and in PARSEC's bodytrack; see `occlusion.rs`).
 //!
 //! `log w = −scale · Σ_cameras (SSD_e + SSD_s [+ uncovered]) [− Σ_cameras extent] [− body
 //! priors]` (eq. 16 with a temperature; the extent term and the body priors are the optional
-//! terms below); the APF anneals it further with its own β.
-//!
+//! terms listed below); the APF anneals it further with its own β.
 //!
 //! # Layout
 //!
 //! This module holds the likelihood itself ([`ImageLikelihood`], its [`LikelihoodTerms`]) and the
-//! sampling of the image terms; each optional term is described where it lives:
+//! sampling of the image terms; each optional term is described, with its default, where it
+//! lives:
 //!
 //! - `params.rs`: [`LikelihoodParams`], every setting, and [`LikelihoodParams::paper`];
 //! - `priors.rs`: the body priors: floor contact and stance ([`GroundParams`]), hanging upper

@@ -11,14 +11,17 @@
 //! flat end caps are ignored) and that cylinder's near surface there is nearer the camera than
 //! the sample; `SSD_e` is then the mean over the samples left. The silhouette terms are
 //! unchanged (the union of the cylinders casts the same outline). Each sample is tested
-//! against the other nine cylinders' bounding boxes first. On the nine held-apart takes EC-PF's
-//! mean errors summed to 898 / 913 / 944 mm against 955 / 955 / 934 (particle seeds 0 / 1 /
-//! 2), and on `walk --every 4` the posture (pelvises aligned) was 60 mm against 71 (116 mm
-//! against 118 in all); but on `walk` itself the distance drifted further (the pelvis 85 mm
-//! off along the line of sight against 78), for 111 / 112 / 112 mm against 106 / 108 / 109,
-//! and 105 against 102 mm through the drop, at 10–15 % fewer frames a second. So it is off in
-//! the tracker's defaults too. The four-camera APF (100 particles, 5 layers) went from 161 to
-//! 157 mm.
+//! against the other nine cylinders' bounding boxes first.
+//!
+//! It is off by default, as in the paper: it improves the posture and the nine held-apart takes
+//! (898 / 913 / 944 against 955 / 955 / 934 mm) but puts `walk`'s distance further off (111 /
+//! 112 / 112 against 106 / 108 / 109 mm); the measurements are in `docs/EXPERIMENTS.md`.
+//!
+//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on `walk` the pelvis
+//! was 85 mm off along the line of sight against 78, at 10–15 % fewer frames a second; the
+//! four-camera APF (100 particles, 5 layers) went from 161 to 157 mm.
+//!
+//! [`LikelihoodParams::self_occlusion`]: super::LikelihoodParams::self_occlusion
 
 use ecpf_core::Camera;
 

@@ -1,23 +1,20 @@
 //! The body priors of the likelihood: terms about the pose alone, not the images, each counted
 //! once rather than per camera. Each has its settings and penalty here ([`GroundParams`],
 //! [`PostureParams`], [`HeadingParams`], [`JointPriorParams`]), and
-//! [`ImageLikelihood::body_terms`] evaluates them for a state.
+//! [`ImageLikelihood::body_terms`] evaluates them for a state. The paper has none of them
+//! ([`LikelihoodParams::paper`](super::LikelihoodParams::paper) turns them off).
 //!
 //! # Floor contact
 //!
 //! One camera sees the body's distance only through its size in the image, which the image
-//! terms barely feel: on the built-in `walk` (camera 0, 5–7 m away, scale 40), shifting the
-//! true pose 20 cm along the line of sight lowers the log-likelihood by 0.6–2.4, turning it by
-//! 10° by 2–8. A person who walks, runs or stands has a foot on the floor, and the
+//! terms barely feel. A person who walks, runs or stands has a foot on the floor, and the
 //! floor is the format's ground plane `z = 0`; so, optionally ([`GroundParams`]), a soft prior
 //! on the height `h` of the lower ankle above it joins the weight:
 //! `ground = weight · ½ ((h − h₀)/σ)²` with `h₀` the body's standing ankle height
 //! ([`ecpf_core::BodyShape::ankle_height_m`]) and `σ` = `sigma_below_m` under it (sinking into
 //! the floor) or `sigma_above_m` over it (the float phase of running, a step up). Seen from
 //! above, a shift along the line of sight moves the feet up or down, so the prior pins the
-//! depth that the images leave loose. Points that fall outside the image read `p = 0`, so a
-//! body that leaves the image is penalised rather than ignored. Self-occlusion is not modelled
-//! by default (as in the paper and in PARSEC's bodytrack; see "Self-occlusion" below).
+//! depth that the images leave loose.
 //!
 //! The same prior keeps the leg on the floor nearly straight, as it is when a person stands,
 //! walks or runs: `stance = weight · ½ (max(0, e₀ − e)/σ_leg)²`, with `e` the pelvis's height
@@ -25,66 +22,87 @@
 //! [`ecpf_core::BodyModel::rest_joints`]); `σ_leg` is [`GroundParams::leg_sigma_m`]. One view
 //! cannot tell a leg swung in the image plane from one swung towards or away from the camera
 //! by the same foreshortening, and the readings that tilt the legs out of the image plane more
-//! than the truth shorten them vertically: on the built-in `walk` the per-frame estimates put
-//! the pelvis 2.2 cm nearer the lower ankle than the truth's 0.80 m (the standing leg's is
-//! 0.83 m). On the nine held-apart takes the term took the sum of EC-PF's mean errors from
-//! 1 463 / 1 488 / 1 485 mm to 1 425 / 1 401 / 1 401 mm (particle seeds 0 / 1 / 2). Neither
-//! term is an image term: each is counted once, not per camera.
+//! than the truth shorten them vertically. Neither term is an image term: each is counted once,
+//! not per camera.
+//!
+//! Both are on by default (weight 1; 3 cm under and 6 cm over the standing ankle height, 3 cm
+//! on the stance): with the hanging-arm prior, the stance term took the sum of EC-PF's mean
+//! errors on the nine held-apart takes from 1 496 to 1 385 mm; the measurements are in
+//! `docs/EXPERIMENTS.md`.
+//!
+//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on the built-in
+//! `walk` (camera 0, 5–7 m away, scale 40), shifting the true pose 20 cm along the line of sight
+//! lowers the log-likelihood by 0.6–2.4, turning it by 10° by 2–8. On the built-in `walk` the
+//! per-frame estimates put the pelvis 2.2 cm nearer the lower ankle than the truth's 0.80 m (the
+//! standing leg's is 0.83 m). On the nine held-apart takes the stance term took the sum of
+//! EC-PF's mean errors from 1 463 / 1 488 / 1 485 mm to 1 425 / 1 401 / 1 401 mm (particle seeds
+//! 0 / 1 / 2).
 //!
 //! # Hanging upper arms
 //!
-//! The arm is the other limb one view leaves loose in depth, and the readings raise it: on
-//! `walk` the estimates held the upper arms 34° from the vertical on average against the
-//! truth's 14°. Optionally ([`PostureParams`]), a prior on each upper arm's angle `θ` from
-//! straight down joins the weight: `posture = weight · Σ ½ (θ/σ)²`, with `σ`
-//! [`PostureParams::upper_arm_sigma_rad`] (29° by default, loose enough for the arm swing of
-//! running). It assumes a person walking, running or standing with the arms down; turn it off
-//! for footage of arms held up. On the nine held-apart takes it took the sum of mean errors
-//! from 1 425 / 1 401 / 1 401 to 1 378 / 1 390 / 1 389 mm (particle seeds 0 / 1 / 2), and walk
-//! from 205 / 208 / 193 to 186 / 184 / 185 mm; the forearms (bent 90° when running) are left
-//! free: the same prior on them too cost jog 17 mm (σ 0.5 rad) and 42 mm (0.3 rad). Like the
-//! floor prior it is counted once, not per camera.
+//! The arm is the other limb one view leaves loose in depth, and the readings raise it.
+//! Optionally ([`PostureParams`]), a prior on each upper arm's angle `θ` from straight down
+//! joins the weight: `posture = weight · Σ ½ (θ/σ)²`, with `σ`
+//! [`PostureParams::upper_arm_sigma_rad`]. It assumes a person walking, running or standing
+//! with the arms down; turn it off for footage of arms held up. The forearms (bent 90° when
+//! running) are left free. Like the floor prior it is counted once, not per camera.
+//!
+//! It is on by default with `σ` 29° (0.5 rad), loose enough for the arm swing of running; with
+//! the stance term it took the nine held-apart takes from 1 496 to 1 385 mm (above); the
+//! measurements are in `docs/EXPERIMENTS.md`.
+//!
+//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on `walk` the
+//! estimates held the upper arms 34° from the vertical on average against the truth's 14°. On
+//! the nine held-apart takes the prior took the sum of mean errors from 1 425 / 1 401 / 1 401 to
+//! 1 378 / 1 390 / 1 389 mm (particle seeds 0 / 1 / 2), and walk from 205 / 208 / 193 to 186 /
+//! 184 / 185 mm; the same prior on the forearms too cost jog 17 mm (σ 0.5 rad) and 42 mm
+//! (0.3 rad).
 //!
 //! # Facing the travel
 //!
-//! The third loose part of one view is the body's heading: on `walk` 149 of 480 estimates
-//! faced more than 30° away from the truth, and those frames carried most of the error (mean
-//! 260 mm against 158 mm for the frames within 15°). A person who walks or runs faces the way
-//! they go, and the direction of travel on the floor is what one view measures well: the
+//! The third loose part of one view is the body's heading. A person who walks or runs faces the
+//! way they go, and the direction of travel on the floor is what one view measures well: the
 //! pelvis moves across the image precisely, and tens of centimetres of travel outweigh its
 //! depth noise. So, optionally ([`HeadingParams`]), the tracker tells the likelihood the
 //! direction the pelvis has been travelling ([`ImageLikelihood::set_travel_on_ground`]; see
 //! [`crate::TravelConfig`]) and a von Mises prior on the facing
 //! ([`ecpf_core::facing_on_ground`]) joins the weight: `heading = weight · (1 − cos Δ)/σ²`,
 //! about `weight · ½ (Δ/σ)²` for a small angle `Δ` between the facing and the travel, with
-//! `σ` [`HeadingParams::sigma_rad`] (17° by default, the pelvis's own swing in a stride plus
-//! the travel's noise). Without travel (standing, the first steps, a lost track) the term is
-//! 0. It assumes a subject who does not walk sideways or backwards: turn `travel` off in the
-//! tracker's settings for one who does. On the nine held-apart takes it took the sum of
-//! EC-PF's mean errors from 1 385 / 1 393 to 1 325 / 1 342 mm (particle seeds 0 / 1); σ
-//! 0.2 rad gave 1 323, 0.5 rad 1 380. Counted once, not per camera.
+//! `σ` [`HeadingParams::sigma_rad`]. Without travel (standing, the first steps, a lost track)
+//! the term is 0. It assumes a subject who does not walk sideways or backwards: turn `travel`
+//! off in the tracker's settings for one who does. Counted once, not per camera.
+//!
+//! It is on by default with `σ` 17° (0.3 rad), the pelvis's own swing in a stride plus the
+//! travel's noise: before it, 149 of `walk`'s 480 estimates faced more than 30° away from the
+//! truth, and it took the nine held-apart takes from 1 385 to 1 325 mm; the measurements are in
+//! `docs/EXPERIMENTS.md`.
+//!
+//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): those frames
+//! carried most of the error (mean 260 mm against 158 mm for the frames within 15°). On the nine
+//! held-apart takes the prior took the sum of EC-PF's mean errors from 1 385 / 1 393 to 1 325 /
+//! 1 342 mm (particle seeds 0 / 1); σ 0.2 rad gave 1 323, 0.5 rad 1 380.
 //!
 //! # Natural joint angles
 //!
 //! What one view leaves loose is each limb's depth, and the image terms cannot tell the
-//! readings apart: on `walk` (scale 40), climbing the likelihood from EC-PF's estimates (134 mm
-//! from the truth) and from the truth ends 0.6 and 1.3 above the truth's log-likelihood, 131
-//! and 28 mm from it, so two poses 100 mm apart fit the frame within one unit. The poses the
-//! readings drift to are ones people rarely take, though: a thigh swung out to the side, the
-//! legs not in opposition, the trunk leant towards the camera. Optionally ([`JointPriorParams`]), a Gaussian over the pelvis's lean
-//! and the 19 joint angles ([`ecpf_core::JointAnglePrior`], given with
-//! [`ImageLikelihood::set_joint_prior`]) joins the weight: `joint = weight · ½ d²`, with `d²` the
-//! pose's squared Mahalanobis distance from the Gaussian's mean; [`JointPriorParams::floor_rad`]
-//! widens every angle's spread so that poses outside the training set stay reachable. The
-//! tracker learns it from the exemplar set's poses ([`crate::Tracker::new`]), for EC-PF only. It
-//! assumes motion like the training set's (walking, running, turning, stopping); turn it off
-//! for other motion. On the nine held-apart takes it took the sum of EC-PF's mean errors from
-//! 1 071 / 1 080 to 1 054 / 1 040 mm (particle seeds 0 / 1), and `walk` from 134 to 124 mm (92
-//! to 81 mm with the pelvises aligned); the running take `jog 1` lost 5–20 mm of it. With the
-//! joint angles alone (no lean) the sums were 1 043 / 1 046; a floor of 0.1 rad gave 1 077
-//! (seed 0) and 0.05 rad 146 mm on `walk`, a weight of 0.3 (floor 0.1) 1 057 / 1 058. Counted
-//! once, not per camera.
+//! readings apart. The poses the readings drift to are ones people rarely take, though: a thigh
+//! swung out to the side, the legs not in opposition, the trunk leant towards the camera.
+//! Optionally ([`JointPriorParams`]), a Gaussian over the pelvis's lean and the 19 joint angles
+//! ([`ecpf_core::JointAnglePrior`], given with [`ImageLikelihood::set_joint_prior`]) joins the
+//! weight: `joint = weight · ½ d²`, with `d²` the pose's squared Mahalanobis distance from the
+//! Gaussian's mean; [`JointPriorParams::floor_rad`] widens every angle's spread so that poses
+//! outside the training set stay reachable. The tracker learns it from the exemplar set's poses
+//! ([`crate::Tracker::new`]), for EC-PF only. It assumes motion like the training set's
+//! (walking, running, turning, stopping); turn it off for other motion. Counted once, not per
+//! camera.
 //!
+//! It is on by default with weight 1 and a floor of 0.2 rad: it took the nine held-apart takes
+//! from 1 071 / 1 080 to 1 054 / 1 040 mm and `walk` from 134 to 124 mm (the running take `jog 1`
+//! lost 5–20 mm of it); the measurements are in `docs/EXPERIMENTS.md`.
+//!
+//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): with the joint angles
+//! alone (no lean) the sums were 1 043 / 1 046; a floor of 0.1 rad gave 1 077 (seed 0), a weight
+//! of 0.3 (floor 0.1) 1 057 / 1 058.
 
 use ecpf_core::{BodyState, Real, Segment, dof};
 
