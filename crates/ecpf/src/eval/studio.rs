@@ -87,7 +87,8 @@ fn pixel_ray(camera: &Camera, x: Real, y: Real) -> (Pt3, Vec3) {
     let k = camera.intrinsics();
     let d_cam = Vec3::new((x - k.cx) / k.fx, (y - k.cy) / k.fy, 1.0);
     let world_from_camera = camera.world_from_camera();
-    let d = (world_from_camera.rotation * d_cam).normalize();
+    // d_cam has z = 1, so it is never zero.
+    let d = (world_from_camera.rotation * d_cam) / d_cam.norm();
     (camera.center_in_world(), d)
 }
 
@@ -305,7 +306,9 @@ fn pattern_at(pattern: &Pattern, c: &Capsule, p: &Pt3) -> Real {
             } else {
                 Vec3::y()
             };
-            let u = axis.cross(&side).normalize();
+            let Some(u) = axis.cross(&side).try_normalize(1e-12) else {
+                return 1.0;
+            };
             let angle = radial.dot(&u.cross(&(axis / len))).atan2(radial.dot(&u));
             let around = angle * c.radius_m;
             let k = (along / cell_m).floor() as i64 + (around / cell_m).floor() as i64;
