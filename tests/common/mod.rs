@@ -6,6 +6,7 @@ use std::sync::OnceLock;
 
 use ecpf::exemplars::{BuildParams, Provenance, TrainingTake, build_exemplar_set};
 use ecpf::gait::Motion;
+use ecpf::training::TrainingOptions;
 use ecpf_vision::ExemplarSet;
 
 /// Absolute path of a file under the repository's `tests/data/`.
@@ -63,18 +64,22 @@ pub fn small_exemplar_params() -> BuildParams {
         headings: 8,
         elevations_deg: vec![10.0],
         distances_m: vec![5.5],
-        frames_per_motion: 6,
-        motions: vec![
-            TrainingTake {
-                motion: Motion::Walk,
-                seed: 101,
-            },
-            TrainingTake {
-                motion: Motion::Jog,
-                seed: 102,
-            },
-        ],
-        include_cmu: false,
+        training: TrainingOptions {
+            frames_per_motion: 6,
+            motions: vec![
+                TrainingTake {
+                    motion: Motion::Walk,
+                    seed: 101,
+                },
+                TrainingTake {
+                    motion: Motion::Jog,
+                    seed: 102,
+                },
+            ],
+            include_cmu: false,
+            sampled: 0,
+            ..TrainingOptions::default()
+        },
         target: 24,
         holdout: 6,
         ..BuildParams::default()

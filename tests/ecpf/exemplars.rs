@@ -107,13 +107,11 @@ fn training_is_kept_apart_from_evaluation() {
             assert!(!e.source.contains(&format!("seed {s} ")), "{}", e.source);
         }
     }
-    let bad = BuildParams {
-        motions: vec![TrainingTake {
-            motion: Motion::Walk,
-            seed: EVALUATION_SEEDS[0],
-        }],
-        ..small_params()
-    };
+    let mut bad = small_params();
+    bad.training.motions = vec![TrainingTake {
+        motion: Motion::Walk,
+        seed: EVALUATION_SEEDS[0],
+    }];
     assert!(matches!(
         build_exemplar_set(&bad, &Silent),
         Err(Error::Argument {
@@ -267,16 +265,14 @@ fn the_cache_is_written_once_then_loaded_and_rebuilt_when_it_cannot_be_trusted()
     let name = cache_file_name(&other);
     assert_ne!(name, cache_file_name(&params));
     assert!(name.contains("-v1-"), "{name}");
-    let unmirrored = BuildParams {
-        mirror: false,
-        ..params.clone()
+    let variant = |edit: fn(&mut TrainingOptions)| {
+        let mut p = params.clone();
+        edit(&mut p.training);
+        cache_file_name(&p)
     };
-    assert_ne!(cache_file_name(&unmirrored), cache_file_name(&params));
-    let with_cmu = BuildParams {
-        include_cmu: true,
-        ..params.clone()
-    };
-    assert_ne!(cache_file_name(&with_cmu), cache_file_name(&params));
+    assert_ne!(variant(|t| t.mirror = false), cache_file_name(&params));
+    assert_ne!(variant(|t| t.include_cmu = true), cache_file_name(&params));
+    assert_ne!(variant(|t| t.sampled = 5), cache_file_name(&params));
 
     // A valid set under the name whose provenance names another key: rebuilt, with the reason.
     let (stranger, stranger_provenance) = build_exemplar_set(&other, &Silent).unwrap();

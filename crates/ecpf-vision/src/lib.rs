@@ -6,7 +6,7 @@ mod background;
 mod edges;
 mod error;
 mod estimate;
-mod exemplar;
+pub mod exemplar;
 mod likelihood;
 mod points;
 mod pose;

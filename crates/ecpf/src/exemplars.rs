@@ -56,16 +56,8 @@ pub struct BuildParams {
     pub elevations_deg: Vec<Real>,
     /// Camera distances from the pelvis, m.
     pub distances_m: Vec<Real>,
-    /// Poses taken evenly over each training take.
-    pub frames_per_motion: usize,
-    /// The built-in training takes.
-    pub motions: Vec<TrainingTake>,
-    /// Also train on motion capture: the training frames of the files `cmu_files` names.
-    pub include_cmu: bool,
-    /// The motion capture files trained on ([`crate::mocap::CMU`]'s names).
-    pub cmu_files: Vec<&'static str>,
-    /// Also train on every take's mirror image.
-    pub mirror: bool,
+    /// What the set is trained on.
+    pub training: TrainingOptions,
     /// Exemplars kept.
     pub target: usize,
     /// Held-out poses whose distance to the set is measured (0: none).
@@ -79,20 +71,15 @@ pub struct BuildParams {
 }
 
 impl Default for BuildParams {
-    /// 36 headings × elevations 5° and 15° (the built-in rig sees the subject from 7–11°) × a
-    /// distance of 5.5 m, the default [`TrainingOptions`], 3 600 kept, 200 held out, depth
-    /// weight 0.5, at most 20 passes of Voronoi iteration.
+    /// 36 headings × elevations 5° and 15° × a distance of 5.5 m, the default
+    /// [`TrainingOptions`], 3 600 kept, 200 held out, depth weight 0.5, at most 20 passes of
+    /// Voronoi iteration.
     fn default() -> Self {
-        let training = TrainingOptions::default();
         Self {
             headings: 36,
             elevations_deg: vec![5.0, 15.0],
             distances_m: vec![5.5],
-            frames_per_motion: training.frames_per_motion,
-            motions: training.motions,
-            include_cmu: training.include_cmu,
-            cmu_files: training.cmu_files,
-            mirror: training.mirror,
+            training: TrainingOptions::default(),
             target: 3600,
             holdout: 200,
             depth_weight: 0.5,
@@ -103,17 +90,6 @@ impl Default for BuildParams {
 }
 
 impl BuildParams {
-    /// The training options.
-    pub fn training(&self) -> TrainingOptions {
-        TrainingOptions {
-            motions: self.motions.clone(),
-            include_cmu: self.include_cmu,
-            cmu_files: self.cmu_files.clone(),
-            mirror: self.mirror,
-            frames_per_motion: self.frames_per_motion,
-        }
-    }
-
     /// The views, seen by the built-in rig's camera model (644×484, 760 px).
     pub fn grid(&self) -> ViewGrid {
         ViewGrid {
@@ -139,7 +115,7 @@ impl BuildParams {
     /// Checks every parameter: the training options, the grid, a target of at least 1, at
     /// most 10 000 held out.
     pub fn validate(&self) -> Result<()> {
-        self.training().validate()?;
+        self.training.validate()?;
         self.grid().validate()?;
         if self.target == 0 {
             return Err(Error::Argument {
@@ -227,8 +203,8 @@ pub fn build_exemplar_set(
     progress: &dyn Progress,
 ) -> Result<(ExemplarSet, Provenance)> {
     params.validate()?;
-    let training = params.training();
-    let (poses, held) = training_poses(&training, params.holdout)?;
+    let training = &params.training;
+    let (poses, held) = training_poses(training, params.holdout)?;
     let features = FeatureParams::default();
     let (set, report) = ecpf_vision::build_exemplar_set(
         &poses,
@@ -238,7 +214,7 @@ pub fn build_exemplar_set(
         &features,
         progress,
     )?;
-    let provenance = provenance(params, &training, &poses, &report, &set)?;
+    let provenance = provenance(params, training, &poses, &report, &set)?;
     Ok((set, provenance))
 }
 
@@ -274,7 +250,7 @@ fn provenance(
         headings: params.headings,
         elevations_deg: params.elevations_deg.clone(),
         distances_m: params.distances_m.clone(),
-        frames_per_motion: params.frames_per_motion,
+        frames_per_motion: params.training.frames_per_motion,
         poses: report.poses,
         candidates: report.candidates,
         target: params.target,
@@ -360,6 +336,7 @@ pub fn canonical_exemplars() -> Result<ExemplarSet> {
 pub fn cache_key(params: &BuildParams) -> u64 {
     let mut text = String::new();
     let motions: Vec<String> = params
+        .training
         .motions
         .iter()
         .map(|t| format!("{} {}", crate::training::motion_name(t.motion), t.seed))
@@ -367,18 +344,23 @@ pub fn cache_key(params: &BuildParams) -> u64 {
     let _ = write!(
         text,
         "ecpf exemplars builder {BUILDER_VERSION} format {EXEMPLAR_FORMAT_VERSION}\n\
-         features {:?}\ngrid {:?}\nselection {:?}\nframes {}\nmotions {:?}\ncmu {}\n\
-         mirror {}\nholdout {}\n",
+         features {:?}\ngrid {:?}\nselection {:?}\ntraining {:?}\nmotions {:?}\nholdout {}\n",
         FeatureParams::default(),
         params.grid(),
         params.selection(),
-        params.frames_per_motion,
+        (
+            params.training.frames_per_motion,
+            params.training.include_cmu,
+            &params.training.cmu_files,
+            params.training.mirror,
+            params.training.sampled,
+            params.training.cmu_poses_per_second,
+            params.training.other_share,
+        ),
         motions,
-        params.include_cmu,
-        params.mirror,
         params.holdout,
     );
-    for (name, digest) in params.training().files() {
+    for (name, digest) in params.training.files() {
         let _ = writeln!(text, "file {name} {digest:016x}");
     }
     fnv1a64(text.as_bytes())

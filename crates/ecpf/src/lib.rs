@@ -71,3 +71,8 @@ pub mod training;
 pub use ecpf_vision::{Progress, Silent};
 pub use error::{Error, Result};
 pub use source::{Frame, FrameSource, Joints, SequenceInfo, View};
+
+/// The README's code, compiled by `cargo test --doc` so that it stays true.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;

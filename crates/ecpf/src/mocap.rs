@@ -13,6 +13,9 @@ pub struct MocapFile {
     pub name: &'static str,
     /// What it shows.
     pub motion: &'static str,
+    /// Whether it is everyday locomotion (walking), which the training weighs apart from
+    /// other motion ([`crate::training::TrainingOptions::other_share`]).
+    pub locomotion: bool,
     /// The file's text.
     pub text: &'static str,
     /// Frames (0-based, at the file's 120 Hz) the exemplars may be trained on.
@@ -26,6 +29,7 @@ pub struct MocapFile {
 pub const CMU: [MocapFile; 5] = [
     MocapFile {
         name: "131_01.bvh",
+        locomotion: true,
         motion: "start, walk, stop",
         text: include_str!("../../../data/mocap/cmu/131_01.bvh"),
         training: 0..994,
@@ -33,6 +37,7 @@ pub const CMU: [MocapFile; 5] = [
     },
     MocapFile {
         name: "131_02.bvh",
+        locomotion: true,
         motion: "start, slow walk, stop",
         text: include_str!("../../../data/mocap/cmu/131_02.bvh"),
         training: 0..1247,
@@ -40,6 +45,7 @@ pub const CMU: [MocapFile; 5] = [
     },
     MocapFile {
         name: "131_03.bvh",
+        locomotion: false,
         motion: "start, hop with a spin, stop",
         text: include_str!("../../../data/mocap/cmu/131_03.bvh"),
         training: 0..0,
@@ -47,6 +53,7 @@ pub const CMU: [MocapFile; 5] = [
     },
     MocapFile {
         name: "01_01.bvh",
+        locomotion: false,
         motion: "forward jumps with turns",
         text: include_str!("../../../data/mocap/cmu/01_01.bvh"),
         training: 1..2000,
@@ -54,6 +61,7 @@ pub const CMU: [MocapFile; 5] = [
     },
     MocapFile {
         name: "01_03.bvh",
+        locomotion: false,
         motion: "climbing, feet lifted, hands overhead",
         text: include_str!("../../../data/mocap/cmu/01_03.bvh"),
         training: 1..3320,

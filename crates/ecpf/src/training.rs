@@ -24,8 +24,8 @@ use crate::gait::{self, Motion, MotionParams};
 use crate::synth::{EVALUATION_SEEDS, subject_shape};
 
 /// The motion capture files the default set trains on (their training frames, see
-/// [`crate::mocap::CMU`]).
-pub const CMU_TRAINING: [&str; 2] = ["131_01.bvh", "131_02.bvh"];
+/// [`crate::mocap::CMU`]): every file that has training frames.
+pub const CMU_TRAINING: [&str; 4] = ["131_01.bvh", "131_02.bvh", "01_01.bvh", "01_03.bvh"];
 
 /// The CMU take rendered for evaluation; never trained on.
 pub const CMU_EVALUATION_FILE: &str = "131_03.bvh";
@@ -42,6 +42,15 @@ pub struct TrainingTake {
 /// Which takes are trained on, and how many poses of each.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingOptions {
+    /// Poses sampled within the joint limits beyond what the takes show: raised, aiming and
+    /// reaching arms, crouches, lunges, a leg lifted, hops (see [`sampled_pose`]).
+    pub sampled: usize,
+    /// Poses a second taken from each motion capture take (at least `frames_per_motion`).
+    pub cmu_poses_per_second: ecpf_core::Real,
+    /// The share of the training weight that motion other than everyday locomotion gets (the
+    /// jumps and the climb, the sampled poses); the rest goes to the gaits and the walks. The
+    /// views are chosen where weighted poses are dense, so this shares the set out.
+    pub other_share: ecpf_core::Real,
     /// The built-in training takes.
     pub motions: Vec<TrainingTake>,
     /// Also train on the motion capture files [`TrainingOptions::cmu_files`] names.
@@ -55,8 +64,9 @@ pub struct TrainingOptions {
 }
 
 impl Default for TrainingOptions {
-    /// Walk, jog, turn and stop-go with seeds 101 and 102, the CMU walks, all mirrored too, 48
-    /// poses from each.
+    /// Walk, jog, turn and stop-go with seeds 101 and 102 (48 poses each), the training frames
+    /// of every motion capture file (5 poses a second), all mirrored too, and 600 sampled
+    /// poses; other motion than locomotion gets a fifth of the weight.
     fn default() -> Self {
         let mut motions = Vec::new();
         for motion in [Motion::Walk, Motion::Jog, Motion::Turn, Motion::StopGo] {
@@ -65,6 +75,9 @@ impl Default for TrainingOptions {
             }
         }
         Self {
+            sampled: 600,
+            cmu_poses_per_second: 5.0,
+            other_share: 0.2,
             motions,
             include_cmu: true,
             cmu_files: CMU_TRAINING.to_vec(),
@@ -75,9 +88,31 @@ impl Default for TrainingOptions {
 }
 
 impl TrainingOptions {
-    /// Checks the options: 1 to 100 000 poses a take, no seed in [`EVALUATION_SEEDS`] (the
-    /// exemplars must not come from the takes being evaluated), at least one take.
+    /// Checks the options: a share in [0, 1], 1 to 100 000 poses a take, at most 100 000
+    /// sampled, no seed in [`EVALUATION_SEEDS`] (the exemplars must not come from the takes
+    /// being evaluated), at least one take.
     pub fn validate(&self) -> Result<()> {
+        if !(0.0..=1.0).contains(&self.other_share) {
+            return Err(Error::Argument {
+                name: "other share",
+                value: self.other_share.to_string(),
+                expected: "a share from 0 to 1".to_string(),
+            });
+        }
+        if !(self.cmu_poses_per_second.is_finite() && self.cmu_poses_per_second >= 0.0) {
+            return Err(Error::Argument {
+                name: "motion capture poses per second",
+                value: self.cmu_poses_per_second.to_string(),
+                expected: "a finite rate >= 0".to_string(),
+            });
+        }
+        if self.sampled > 100_000 {
+            return Err(Error::Argument {
+                name: "sampled poses",
+                value: self.sampled.to_string(),
+                expected: "at most 100000".to_string(),
+            });
+        }
         if !(1..=100_000).contains(&self.frames_per_motion) {
             return Err(Error::Argument {
                 name: "frames per motion",
@@ -156,10 +191,14 @@ pub fn motion_name(motion: Motion) -> &'static str {
 /// A whole training take.
 struct Take {
     label: String,
+    /// Everyday locomotion (the gaits, the CMU walks), as opposed to other motion.
+    locomotion: bool,
     model: BodyModel,
     /// The source frame of `states[0]` (for the labels).
     first_frame: usize,
     states: Vec<BodyState>,
+    /// Poses taken from it.
+    count: usize,
 }
 
 fn body_model(shape: ecpf_core::BodyShape, what: &str) -> Result<BodyModel> {
@@ -179,9 +218,11 @@ fn load_takes(options: &TrainingOptions) -> Result<Vec<Take>> {
         let states = gait::trajectory(&MotionParams::new(t.motion).with_seed(t.seed), &model)?;
         takes.push(Take {
             label,
+            locomotion: true,
             model,
             first_frame: 0,
             states,
+            count: options.frames_per_motion,
         });
     }
     for file in options.mocap()? {
@@ -197,11 +238,17 @@ fn load_takes(options: &TrainingOptions) -> Result<Vec<Take>> {
             let model = body_model(shape, &label)?;
             let states = bvh_states(&bvh, &import, &map, &model)?;
             let end = file.training.end.min(states.len());
+            let states = states[file.training.start.min(end)..end].to_vec();
+            let seconds = states.len() as ecpf_core::Real / bvh.fps();
+            let count = ((seconds * options.cmu_poses_per_second).round() as usize)
+                .max(options.frames_per_motion);
             takes.push(Take {
                 label,
+                locomotion: file.locomotion,
                 model,
                 first_frame: file.training.start,
-                states: states[file.training.start.min(end)..end].to_vec(),
+                states,
+                count,
             });
         }
     }
@@ -228,9 +275,11 @@ fn mirrored_take(take: &Take) -> Result<Take> {
         .collect::<Result<_>>()?;
     Ok(Take {
         label: format!("{} mirrored", take.label),
+        locomotion: take.locomotion,
         model: take.model.clone(),
         first_frame: take.first_frame,
         states,
+        count: take.count,
     })
 }
 
@@ -253,21 +302,62 @@ pub fn training_poses(
     let takes = load_takes(options)?;
     let mut training = TrainingPoses::default();
     let mut held = TrainingPoses::default();
+    // Locomotion and other motion share the weight as `other_share` says, each spread evenly
+    // over its poses.
+    let count = |locomotion: bool| -> usize {
+        takes
+            .iter()
+            .filter(|t| t.locomotion == locomotion)
+            .map(|t| t.count.min(t.states.len()))
+            .sum::<usize>()
+            + if locomotion { 0 } else { options.sampled }
+    };
+    let (n_loc, n_other) = (count(true), count(false));
+    let share = if n_other == 0 {
+        0.0
+    } else if n_loc == 0 {
+        1.0
+    } else {
+        options.other_share
+    };
+    let total = (n_loc + n_other) as ecpf_core::Real;
+    let weight = |locomotion: bool| -> ecpf_core::Real {
+        if locomotion {
+            (1.0 - share) * total / n_loc.max(1) as ecpf_core::Real
+        } else {
+            share * total / n_other.max(1) as ecpf_core::Real
+        }
+    };
     for (body, take) in takes.iter().enumerate() {
         training.bodies.push(take.model.clone());
         held.bodies.push(take.model.clone());
-        for frame in even_frames(take.states.len(), options.frames_per_motion, false) {
-            training.poses.push(TrainingPose {
-                body,
-                state: take.states[frame],
-                label: format!("{} frame {}", take.label, take.first_frame + frame),
-            });
+        for (between, poses) in [(false, &mut training), (true, &mut held)] {
+            for frame in even_frames(take.states.len(), take.count, between) {
+                poses.poses.push(TrainingPose {
+                    body,
+                    state: take.states[frame],
+                    label: format!("{} frame {}", take.label, take.first_frame + frame),
+                    weight: weight(take.locomotion),
+                });
+            }
         }
-        for frame in even_frames(take.states.len(), options.frames_per_motion, true) {
-            held.poses.push(TrainingPose {
-                body,
-                state: take.states[frame],
-                label: format!("{} frame {}", take.label, take.first_frame + frame),
+    }
+    // Poses within the joint limits, on bodies of a few built-in subjects; the held-out ones
+    // are drawn from another stream.
+    for (poses, stream, count) in [
+        (&mut training, 0u64, options.sampled),
+        (&mut held, 1, options.sampled / 4),
+    ] {
+        for i in 0..count {
+            let body_seed = SAMPLED_BODY_SEEDS[i % SAMPLED_BODY_SEEDS.len()];
+            let model = body_model(subject_shape(body_seed), "sampled pose")?;
+            let state = sampled_pose(&model, stream * 1_000_003 + i as u64);
+            poses.bodies.push(model);
+            poses.poses.push(TrainingPose {
+                body: poses.bodies.len() - 1,
+                state,
+                label: format!("sampled pose {}{i}", if stream == 0 { "" } else { "held " }),
+                weight: weight(false),
             });
         }
     }
@@ -278,4 +368,93 @@ pub fn training_poses(
             .collect();
     }
     Ok((training, held))
+}
+
+/// The subjects (seeds of [`subject_shape`]) the sampled poses are put on.
+const SAMPLED_BODY_SEEDS: [u64; 4] = [201, 202, 203, 204];
+
+/// A pose of `model` sampled within the joint limits (seed `seed`): the arms anywhere their
+/// limits allow (raised, aiming, reaching, folded), the trunk leaning, and the legs in one of
+/// five stances (standing, crouching, lunging, one leg lifted, both off the floor in a hop),
+/// the pelvis placed so that the lower ankle stands at its height above the floor (or the hop's
+/// above it). The root stays at the origin facing +y; the views turn it.
+pub fn sampled_pose(model: &BodyModel, seed: u64) -> BodyState {
+    use ecpf_core::{Joint, dof};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::gait::mix_seed(seed, 0x7361_6d70));
+    let deg = ecpf_core::PI / 180.0;
+    let mut u = |lo: ecpf_core::Real, hi: ecpf_core::Real| rng.random_range(lo..=hi) * deg;
+    let mut s = BodyState::zeros();
+    s[dof::ROOT_PITCH] = u(-10.0, 35.0);
+    s[dof::ROOT_ROLL] = u(-8.0, 8.0);
+    s[dof::NECK_FLEX] = u(-20.0, 30.0);
+    s[dof::NECK_LATERAL] = u(-15.0, 15.0);
+    s[dof::NECK_TWIST] = u(-40.0, 40.0);
+    for (flex, abd, twist, elbow) in [
+        (
+            dof::L_SHOULDER_FLEX,
+            dof::L_SHOULDER_ABD,
+            dof::L_SHOULDER_TWIST,
+            dof::L_ELBOW_FLEX,
+        ),
+        (
+            dof::R_SHOULDER_FLEX,
+            dof::R_SHOULDER_ABD,
+            dof::R_SHOULDER_TWIST,
+            dof::R_ELBOW_FLEX,
+        ),
+    ] {
+        s[flex] = u(-40.0, 175.0);
+        s[abd] = u(-10.0, 160.0);
+        s[twist] = u(-60.0, 60.0);
+        s[elbow] = u(0.0, 140.0);
+    }
+    let legs = [
+        (
+            dof::L_HIP_FLEX,
+            dof::L_HIP_ABD,
+            dof::L_HIP_TWIST,
+            dof::L_KNEE_FLEX,
+        ),
+        (
+            dof::R_HIP_FLEX,
+            dof::R_HIP_ABD,
+            dof::R_HIP_TWIST,
+            dof::R_KNEE_FLEX,
+        ),
+    ];
+    let stance = (u(0.0, 5.0) / deg) as u32;
+    let first = usize::from(u(0.0, 1.0) > 0.5 * deg);
+    let mut lift_m = 0.0;
+    for (k, (flex, abd, twist, knee)) in legs.into_iter().enumerate() {
+        let lead = k == first;
+        let (f, kn) = match stance {
+            // Standing or walking.
+            0 => (u(-20.0, 35.0), u(0.0, 40.0)),
+            // Crouching.
+            1 => (u(50.0, 115.0), u(70.0, 145.0)),
+            // A lunge.
+            2 if lead => (u(40.0, 90.0), u(40.0, 100.0)),
+            2 => (u(-25.0, 5.0), u(0.0, 60.0)),
+            // One leg lifted.
+            3 if lead => (u(30.0, 110.0), u(20.0, 130.0)),
+            3 => (u(-10.0, 15.0), u(0.0, 20.0)),
+            // Both off the floor.
+            _ => (u(0.0, 70.0), u(20.0, 110.0)),
+        };
+        s[flex] = f;
+        s[knee] = kn;
+        s[abd] = u(-15.0, 30.0);
+        s[twist] = u(-25.0, 25.0);
+    }
+    if stance >= 4 {
+        lift_m = u(5.0, 40.0) / deg / 100.0;
+    }
+    model.clamp(&mut s);
+    let joints = model.forward_kinematics(&s).joints_in_world;
+    let lowest = joints[Joint::LAnkle.index()]
+        .z
+        .min(joints[Joint::RAnkle.index()].z);
+    s[dof::ROOT_Z] = model.shape().ankle_height_m() - lowest + lift_m;
+    s
 }

@@ -238,32 +238,7 @@ pub(super) struct CompareArgs {
 #[derive(Subcommand, Debug)]
 pub(super) enum ExemplarsCommand {
     /// Build an exemplar set from the training motions and save it.
-    Build {
-        /// Output file.
-        #[arg(long)]
-        out: PathBuf,
-        /// Replace an existing file.
-        #[arg(long)]
-        force: bool,
-        /// Exemplars kept after pruning [default: the built-in set's].
-        #[arg(long)]
-        target: Option<usize>,
-        /// Headings of the subject relative to the camera, evenly spaced [default: the
-        /// built-in set's].
-        #[arg(long)]
-        headings: Option<usize>,
-        /// Poses sampled evenly over each training take [default: the built-in set's].
-        #[arg(long)]
-        frames_per_motion: Option<usize>,
-        /// Weight of the joints' depth offsets against their image offsets when views are
-        /// compared [default: the built-in set's].
-        #[arg(long)]
-        depth_weight: Option<f64>,
-        /// Passes of Voronoi iteration after the farthest-point choice [default: the
-        /// built-in set's].
-        #[arg(long)]
-        refine_passes: Option<usize>,
-    },
+    Build(BuildArgs),
     /// Describe an exemplar set file.
     Info {
         /// The file.
@@ -321,4 +296,70 @@ pub(super) struct EvalArgs {
     /// Replace an existing output folder.
     #[arg(long)]
     pub(super) force: bool,
+}
+
+/// `ecpf exemplars build`: every setting defaults to the built-in set's.
+#[derive(Args, Debug)]
+pub(super) struct BuildArgs {
+    /// Output file.
+    #[arg(long)]
+    pub(super) out: PathBuf,
+    /// Replace an existing file.
+    #[arg(long)]
+    pub(super) force: bool,
+    /// Exemplars kept.
+    #[arg(long)]
+    pub(super) target: Option<usize>,
+    /// Headings of the subject relative to the camera, evenly spaced.
+    #[arg(long)]
+    pub(super) headings: Option<usize>,
+    /// Camera elevations above the pelvis, degrees, comma-separated (e.g. 5,15,25).
+    #[arg(long, value_name = "DEGREES", value_delimiter = ',')]
+    pub(super) elevations: Option<Vec<f64>>,
+    /// Camera distances from the pelvis, m, comma-separated.
+    #[arg(long, value_name = "METRES", value_delimiter = ',')]
+    pub(super) distances: Option<Vec<f64>>,
+    /// Poses taken evenly over each built-in training take (and at least as many from each
+    /// motion capture take).
+    #[arg(long)]
+    pub(super) frames_per_motion: Option<usize>,
+    /// Poses a second taken from each motion capture take.
+    #[arg(long)]
+    pub(super) cmu_poses_per_second: Option<f64>,
+    /// Poses sampled within the joint limits (raised arms, crouches, lunges, hops).
+    #[arg(long)]
+    pub(super) sampled: Option<usize>,
+    /// Share of the training weight given to motion other than walking (0 to 1).
+    #[arg(long)]
+    pub(super) other_share: Option<f64>,
+    /// Weight of the joints' depth offsets against their image offsets when views are
+    /// compared.
+    #[arg(long)]
+    pub(super) depth_weight: Option<f64>,
+    /// Most passes of Voronoi iteration after the k-medoids++ start.
+    #[arg(long)]
+    pub(super) refine_passes: Option<usize>,
+}
+
+impl BuildArgs {
+    /// The build's parameters: the built-in set's, with what the flags give.
+    pub(super) fn params(&self) -> ecpf::exemplars::BuildParams {
+        let mut p = ecpf::exemplars::BuildParams::default();
+        let t = &mut p.training;
+        t.frames_per_motion = self.frames_per_motion.unwrap_or(t.frames_per_motion);
+        t.cmu_poses_per_second = self.cmu_poses_per_second.unwrap_or(t.cmu_poses_per_second);
+        t.sampled = self.sampled.unwrap_or(t.sampled);
+        t.other_share = self.other_share.unwrap_or(t.other_share);
+        p.target = self.target.unwrap_or(p.target);
+        p.headings = self.headings.unwrap_or(p.headings);
+        p.depth_weight = self.depth_weight.unwrap_or(p.depth_weight);
+        p.refine_passes = self.refine_passes.unwrap_or(p.refine_passes);
+        if let Some(e) = &self.elevations {
+            p.elevations_deg = e.clone();
+        }
+        if let Some(d) = &self.distances {
+            p.distances_m = d.clone();
+        }
+        p
+    }
 }

@@ -17,28 +17,12 @@ pub(super) fn config_command() -> anyhow::Result<ExitCode> {
 
 pub(super) fn exemplars_command(command: &ExemplarsCommand) -> anyhow::Result<ExitCode> {
     use ecpf::exemplars::{
-        BuildParams, build_exemplar_set, info_text, load_exemplar_set, load_provenance,
-        save_exemplar_set,
+        build_exemplar_set, info_text, load_exemplar_set, load_provenance, save_exemplar_set,
     };
     match command {
-        ExemplarsCommand::Build {
-            out,
-            force,
-            target,
-            headings,
-            frames_per_motion,
-            depth_weight,
-            refine_passes,
-        } => {
-            let default = BuildParams::default();
-            let params = BuildParams {
-                depth_weight: depth_weight.unwrap_or(default.depth_weight),
-                refine_passes: refine_passes.unwrap_or(default.refine_passes),
-                target: target.unwrap_or(default.target),
-                headings: headings.unwrap_or(default.headings),
-                frames_per_motion: frames_per_motion.unwrap_or(default.frames_per_motion),
-                ..default
-            };
+        ExemplarsCommand::Build(build) => {
+            let params = build.params();
+            let (out, force) = (&build.out, &build.force);
             ecpf::atomic::check_target_file(out, *force).map_err(output_error)?;
             ecpf::atomic::check_writable(out).map_err(output_error)?;
             let reporter = WorkProgress::new(stop_flag(), false);

@@ -65,6 +65,9 @@ pub struct TrainingPose {
     pub state: BodyState,
     /// Where it came from, e.g. `walk seed 101 frame 37`.
     pub label: String,
+    /// How much it counts in the choice of views (relative to the others; 1 for all poses
+    /// alike): the selection puts exemplars where weighted poses are dense.
+    pub weight: Real,
 }
 
 /// The views every training pose is seen from.
@@ -405,7 +408,11 @@ pub fn build_exemplar_set(
         grid.headings,
     );
     let strata: Vec<usize> = candidates.iter().map(|c| c.heading).collect();
-    let selection = select_views(&descriptors, &strata, params, progress)?;
+    let weights: Vec<f32> = candidates
+        .iter()
+        .map(|c| training.poses[c.pose].weight as f32)
+        .collect();
+    let selection = select_views(&descriptors, &strata, &weights, params, progress)?;
     let chosen: Vec<Candidate> = selection.chosen.iter().map(|&i| candidates[i]).collect();
     progress.stage(
         &format!("rendering {} exemplars", chosen.len()),
@@ -584,6 +591,7 @@ mod tests {
                     body: 0,
                     state: s,
                     label: format!("pose {i}"),
+                    weight: 1.0,
                 }
             })
             .collect();

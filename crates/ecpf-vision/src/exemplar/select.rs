@@ -101,13 +101,14 @@ struct StratumChoice {
     passes: usize,
 }
 
-/// k-medoids of the candidates `members` (indices into `descriptors`) with `k` medoids:
-/// k-medoids++ start (each next medoid drawn with probability proportional to the squared
-/// distance to the nearest one so far), then Voronoi iteration (each medoid replaced by the
-/// member of its cell nearest the cell's mean, every member reassigned) until nothing moves or
-/// `passes` passes.
+/// Weighted k-medoids of the candidates `members` (indices into `descriptors` and `weights`)
+/// with `k` medoids: k-medoids++ start (each next medoid drawn with probability proportional
+/// to its weight times the squared distance to the nearest one so far), then Voronoi iteration
+/// (each medoid replaced by the member of its cell nearest the cell's weighted mean, every
+/// member reassigned) until nothing moves or `passes` passes.
 fn k_medoids(
     descriptors: &[f32],
+    weights: &[f32],
     members: &[usize],
     k: usize,
     passes: usize,
@@ -137,15 +138,20 @@ fn k_medoids(
     let first = (rng.next_u64() % n as u64) as usize;
     let mut medoids = vec![first];
     absorb(first, 0, &mut best, &mut owner);
+    let weight = |i: usize| f64::from(weights[members[i]]);
     while medoids.len() < k {
-        let total: f64 = best.iter().map(|&b| f64::from(b)).sum();
+        let total: f64 = best
+            .iter()
+            .enumerate()
+            .map(|(i, &b)| weight(i) * f64::from(b))
+            .sum();
         if total <= 0.0 {
             break;
         }
         let mut u = rng.unit() * total;
         let mut pick = n - 1;
         for (i, &b) in best.iter().enumerate() {
-            u -= f64::from(b);
+            u -= weight(i) * f64::from(b);
             if u < 0.0 {
                 pick = i;
                 break;
@@ -165,20 +171,21 @@ fn k_medoids(
         // Each cell's mean, then the member nearest it.
         let kk = medoids.len();
         let mut sums = vec![0.0f64; kk * VIEW_DESCRIPTOR_LEN];
-        let mut counts = vec![0usize; kk];
+        let mut mass = vec![0.0f64; kk];
         for (i, &o) in owner.iter().enumerate() {
-            counts[o] += 1;
+            let w = weight(i);
+            mass[o] += w;
             for (s, &v) in sums[o * VIEW_DESCRIPTOR_LEN..(o + 1) * VIEW_DESCRIPTOR_LEN]
                 .iter_mut()
                 .zip(row(descriptors, members[i]))
             {
-                *s += f64::from(v);
+                *s += w * f64::from(v);
             }
         }
         let means: Vec<f32> = sums
             .chunks_exact(VIEW_DESCRIPTOR_LEN)
-            .zip(&counts)
-            .flat_map(|(s, &c)| s.iter().map(move |v| (v / c.max(1) as f64) as f32))
+            .zip(&mass)
+            .flat_map(|(s, &m)| s.iter().map(move |v| (v / m.max(f64::MIN_POSITIVE)) as f32))
             .collect();
         let mut nearest = vec![(f32::INFINITY, usize::MAX); kk];
         for (i, &o) in owner.iter().enumerate() {
@@ -254,15 +261,32 @@ fn apportion(target: usize, sizes: &[usize]) -> Vec<usize> {
 pub fn select_views(
     descriptors: &[f32],
     stratum: &[usize],
+    weights: &[f32],
     params: &SelectionParams,
     progress: &dyn Progress,
 ) -> Result<Selection> {
     let n = descriptors.len() / VIEW_DESCRIPTOR_LEN;
-    if n == 0 || !descriptors.len().is_multiple_of(VIEW_DESCRIPTOR_LEN) || stratum.len() != n {
+    if n == 0
+        || !descriptors.len().is_multiple_of(VIEW_DESCRIPTOR_LEN)
+        || stratum.len() != n
+        || weights.len() != n
+    {
         return Err(VisionError::DimensionMismatch {
-            what: "view descriptors and strata",
-            expected: "one stratum per descriptor, at least one descriptor".to_string(),
-            got: format!("{} floats, {} strata", descriptors.len(), stratum.len()),
+            what: "view descriptors, strata and weights",
+            expected: "one stratum and one weight per descriptor, at least one descriptor"
+                .to_string(),
+            got: format!(
+                "{} floats, {} strata, {} weights",
+                descriptors.len(),
+                stratum.len(),
+                weights.len()
+            ),
+        });
+    }
+    if let Some(i) = weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
+        return Err(VisionError::NonFinite {
+            what: "candidate weights (finite, >= 0)",
+            index: i,
         });
     }
     if let Some(i) = descriptors.iter().position(|v| !v.is_finite()) {
@@ -283,6 +307,7 @@ pub fn select_views(
         let mut rng = SplitMix(params.seed ^ (s as u64).wrapping_mul(0x2545_f491_4f6c_dd1d));
         let out = k_medoids(
             descriptors,
+            weights,
             &members[s],
             shares[s],
             params.refine_passes,
@@ -347,7 +372,14 @@ mod tests {
             refine_passes: 20,
             seed: 3,
         };
-        let s = select_views(&d, &strata, &params, &crate::progress::Silent).unwrap();
+        let s = select_views(
+            &d,
+            &strata,
+            &vec![1.0; strata.len()],
+            &params,
+            &crate::progress::Silent,
+        )
+        .unwrap();
         assert_eq!(s.chosen.len(), 6);
         assert_eq!(
             s.chosen.iter().filter(|&&i| i < 10).count(),
@@ -357,11 +389,18 @@ mod tests {
         );
         // Four medoids of ten evenly spaced points leave no point more than 1.5 away.
         assert!(s.max_offset_m <= 1.5 / 15f64.sqrt() + 1e-9, "{s:?}");
-        let again = select_views(&d, &strata, &params, &crate::progress::Silent).unwrap();
+        let again = select_views(
+            &d,
+            &strata,
+            &vec![1.0; strata.len()],
+            &params,
+            &crate::progress::Silent,
+        )
+        .unwrap();
         assert_eq!(s, again);
         // Identical candidates are kept once.
         let same = vec![1.0f32; 5 * VIEW_DESCRIPTOR_LEN];
-        let s = select_views(&same, &[0; 5], &params, &crate::progress::Silent).unwrap();
+        let s = select_views(&same, &[0; 5], &[1.0; 5], &params, &crate::progress::Silent).unwrap();
         assert_eq!(s.chosen.len(), 1);
         assert_eq!(apportion(7, &[10, 0, 4]), vec![5, 0, 2]);
         assert_eq!(apportion(100, &[3, 2]), vec![3, 2]);

@@ -24,14 +24,6 @@
 //! takes from 1 046 / 1 037 / 1 018 to 980 / 1 017 / 1 009 mm and `walk` from 120 to 113 mm,
 //! and counted in the lost-track test it re-initialised seven tracks that had held without it;
 //! the measurements are in `docs/EXPERIMENTS.md`.
-//!
-//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on the built-in
-//! `walk` at the truth (weight 1), 10 cm nearer costs 1.3 and 10 cm further 0.5, where the other
-//! image terms together gain 0.1 and lose 0.8; the rendered mask's sides lie within 0.3 px of
-//! the cylinders' on average, its top 1.1 px below theirs. With weight 0.3 the pelvis depth on
-//! `walk` went from 87 to 83 mm; `max_z` 3 gave 990 / 1 034 / 1 014, weight 0.15 gave 1 019, 0.5
-//! 1 013 and 1 1 002 (seed 0), and weight 3 155 mm on `walk`: the sharper the term, the harder it
-//! pulls a wrongly posed body to the right size.
 
 use ecpf_core::{Pt3, Real};
 use image::GrayImage;

@@ -17,10 +17,6 @@
 //! (898 / 913 / 944 against 955 / 955 / 934 mm) but puts `walk`'s distance further off (111 /
 //! 112 / 112 against 106 / 108 / 109 mm); the measurements are in `docs/EXPERIMENTS.md`.
 //!
-//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on `walk` the pelvis
-//! was 85 mm off along the line of sight against 78, at 10–15 % fewer frames a second; the
-//! four-camera APF (100 particles, 5 layers) went from 161 to 157 mm.
-//!
 //! [`LikelihoodParams::self_occlusion`]: super::LikelihoodParams::self_occlusion
 
 use ecpf_core::Camera;

@@ -30,14 +30,6 @@
 //! errors on the nine held-apart takes from 1 496 to 1 385 mm; the measurements are in
 //! `docs/EXPERIMENTS.md`.
 //!
-//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on the built-in
-//! `walk` (camera 0, 5–7 m away, scale 40), shifting the true pose 20 cm along the line of sight
-//! lowers the log-likelihood by 0.6–2.4, turning it by 10° by 2–8. On the built-in `walk` the
-//! per-frame estimates put the pelvis 2.2 cm nearer the lower ankle than the truth's 0.80 m (the
-//! standing leg's is 0.83 m). On the nine held-apart takes the stance term took the sum of
-//! EC-PF's mean errors from 1 463 / 1 488 / 1 485 mm to 1 425 / 1 401 / 1 401 mm (particle seeds
-//! 0 / 1 / 2).
-//!
 //! # Hanging upper arms
 //!
 //! The arm is the other limb one view leaves loose in depth, and the readings raise it.
@@ -50,13 +42,6 @@
 //! It is on by default with `σ` 29° (0.5 rad), loose enough for the arm swing of running; with
 //! the stance term it took the nine held-apart takes from 1 496 to 1 385 mm (above); the
 //! measurements are in `docs/EXPERIMENTS.md`.
-//!
-//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): on `walk` the
-//! estimates held the upper arms 34° from the vertical on average against the truth's 14°. On
-//! the nine held-apart takes the prior took the sum of mean errors from 1 425 / 1 401 / 1 401 to
-//! 1 378 / 1 390 / 1 389 mm (particle seeds 0 / 1 / 2), and walk from 205 / 208 / 193 to 186 /
-//! 184 / 185 mm; the same prior on the forearms too cost jog 17 mm (σ 0.5 rad) and 42 mm
-//! (0.3 rad).
 //!
 //! # Facing the travel
 //!
@@ -77,11 +62,6 @@
 //! truth, and it took the nine held-apart takes from 1 385 to 1 325 mm; the measurements are in
 //! `docs/EXPERIMENTS.md`.
 //!
-//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): those frames
-//! carried most of the error (mean 260 mm against 158 mm for the frames within 15°). On the nine
-//! held-apart takes the prior took the sum of EC-PF's mean errors from 1 385 / 1 393 to 1 325 /
-//! 1 342 mm (particle seeds 0 / 1); σ 0.2 rad gave 1 323, 0.5 rad 1 380.
-//!
 //! # Natural joint angles
 //!
 //! What one view leaves loose is each limb's depth, and the image terms cannot tell the
@@ -99,10 +79,6 @@
 //! It is on by default with weight 1 and a floor of 0.2 rad: it took the nine held-apart takes
 //! from 1 071 / 1 080 to 1 054 / 1 040 mm and `walk` from 134 to 124 mm (the running take `jog 1`
 //! lost 5–20 mm of it); the measurements are in `docs/EXPERIMENTS.md`.
-//!
-//! Not yet in `docs/EXPERIMENTS.md` (kept here until they are moved there): with the joint angles
-//! alone (no lean) the sums were 1 043 / 1 046; a floor of 0.1 rad gave 1 077 (seed 0), a weight
-//! of 0.3 (floor 0.1) 1 057 / 1 058.
 
 use ecpf_core::{BodyState, Real, Segment, dof};
 

@@ -122,7 +122,7 @@ impl FromStr for Axis {
 ///   the head-to-ankle distance of the rest skeleton (every channel zero) nearest, in ratio, to
 ///   [`NOMINAL_HEAD_TO_ANKLE_M`]; when even the best one gives a distance outside
 ///   [`PLAUSIBLE_HEAD_TO_ANKLE_M`] the import fails and asks for the scale. CMU:
-///   [`CMU_M_PER_UNIT`] (subject 131's rest skeleton measures 1.35 m head to ankle with it,
+///   [`CMU_M_PER_UNIT`](super::CMU_M_PER_UNIT) (subject 131's rest skeleton measures 1.35 m head to ankle with it,
 ///   0.60 m in inches).
 /// - **Ground**: after scaling and turning, the lowest point of the whole skeleton (every
 ///   joint and End Site) over the take is found. Within [`GROUND_TOLERANCE_M`] of z = 0 the

@@ -1,6 +1,6 @@
 //! BVH motion capture: a parser for general skeletons, the conversion to the sequence format's
 //! world (metres, z up, the ground at z = 0), the mapping of a skeleton's joints onto our 15 and
-//! the body states and measurements that reproduce the take with our [`BodyModel`].
+//! the body states and measurements that reproduce the take with our [`BodyModel`](ecpf_core::BodyModel).
 //!
 //! # Pipeline
 //!

@@ -1,6 +1,6 @@
 //! Realistic walking and running for the built-in synthetic takes: joint-angle curves over the
 //! gait cycle from published normative gait data, a speed-dependent gait, and a path follower
-//! (circle, sharp turns, stop-and-go) that turns them into [`BodyState`]s of the 25-DOF body.
+//! (circle, sharp turns, stop-and-go) that turns them into [`BodyState`](ecpf_core::BodyState)s of the 25-DOF body.
 //!
 //! # Sources
 //!

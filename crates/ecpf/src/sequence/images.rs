@@ -52,7 +52,7 @@ pub(super) fn probe(path: &Path) -> Result<(u32, u32)> {
 }
 
 /// The size (width, height, px) of a PNG or JPEG image from its header alone, as
-/// [`Sequence::open`] checks the first frame of each camera. `path_for_errors` names the file
+/// [`Sequence::open`](crate::sequence::Sequence::open) checks the first frame of each camera. `path_for_errors` names the file
 /// in every error.
 pub fn probe_image(bytes: &[u8], path_for_errors: &Path) -> Result<(u32, u32)> {
     reader(bytes, path_for_errors)?
@@ -136,8 +136,8 @@ pub(super) fn read_sized_image(path: &Path, camera: &Camera, index: usize) -> Re
 }
 
 /// Decodes a frame or background image (PNG or JPEG, recognised by content) as 8-bit gray or
-/// RGB, with the conversions of the [module documentation](self); this is what
-/// [`FrameSource::frame`] of a [`Sequence`] does with each file. `path_for_errors` names the
+/// RGB, with the conversions of the [module documentation](crate::sequence); this is what
+/// [`FrameSource::frame`](crate::FrameSource::frame) of a [`Sequence`](crate::sequence::Sequence) does with each file. `path_for_errors` names the
 /// file in every error.
 pub fn decode_frame(bytes: &[u8], path_for_errors: &Path) -> Result<DynamicImage> {
     let path = path_for_errors;
@@ -178,8 +178,8 @@ where
 }
 
 /// Decodes a foreground mask (PNG or JPEG): 255 where any colour channel is above 0 at the
-/// file's own bit depth (alpha ignored), else 0; this is what [`FrameSource::frame`] of a
-/// [`Sequence`] does with each mask file. `path_for_errors` names the file in every error.
+/// file's own bit depth (alpha ignored), else 0; this is what [`FrameSource::frame`](crate::FrameSource::frame) of a
+/// [`Sequence`](crate::sequence::Sequence) does with each mask file. `path_for_errors` names the file in every error.
 pub fn decode_mask(bytes: &[u8], path_for_errors: &Path) -> Result<GrayImage> {
     let path = path_for_errors;
     Ok(match decode(bytes, path)? {

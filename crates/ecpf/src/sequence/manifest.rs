@@ -210,7 +210,7 @@ pub(super) struct CameraFiles {
     pub(super) masks: Option<FramePattern>,
 }
 
-/// What [`Manifest::check`] derives from a manifest: everything [`Sequence::open`] needs that
+/// What [`Manifest::check`] derives from a manifest: everything [`Sequence::open`](crate::sequence::Sequence::open) needs that
 /// does not depend on the files on disk.
 #[derive(Debug)]
 pub(super) struct CheckedManifest {
@@ -227,12 +227,12 @@ impl Manifest {
     /// Parses the text of a `sequence.json`: JSON syntax errors with their line and column,
     /// then the `format` version, then every field with its path (`cameras[1].fx`).
     /// `path_for_errors` names the file in every error. Checks only the JSON's shape; see
-    /// [`Manifest::validate`] for the values. [`Sequence::open`] reads the manifest with this.
+    /// [`Manifest::validate`] for the values. [`Sequence::open`](crate::sequence::Sequence::open) reads the manifest with this.
     pub fn parse_json(text: &str, path_for_errors: &Path) -> Result<Manifest> {
         parse_manifest(path_for_errors, text)
     }
 
-    /// Checks every value that needs no file on disk, as [`Sequence::open`] does: `fps`,
+    /// Checks every value that needs no file on disk, as [`Sequence::open`](crate::sequence::Sequence::open) does: `fps`,
     /// `frame_count`, each camera's calibration and patterns, the body, `initial_pose`, and
     /// that masks and backgrounds are given for every camera or none. Returns the warnings
     /// (e.g. a rotation re-orthonormalised); errors name `path_for_errors` and the field.

@@ -4,8 +4,8 @@
 //! [`Sequence::open`] parses and validates the whole manifest up front, so a typo is reported
 //! at once as one message naming the file and the field (`DIR/sequence.json: cameras[1].fx:
 //! ...`) or the line and column of a JSON syntax error. Frames then stream lazily: each
-//! [`FrameSource::frame`] call reads that frame's images (and masks) from disk and nothing is
-//! cached. [`write_sequence`] writes any [`FrameSource`] as a folder, atomically.
+//! [`FrameSource::frame`](crate::FrameSource::frame) call reads that frame's images (and masks) from disk and nothing is
+//! cached. [`write_sequence`] writes any [`FrameSource`](crate::FrameSource) as a folder, atomically.
 //!
 //! Where the format is silent, this implementation decides as follows.
 //!

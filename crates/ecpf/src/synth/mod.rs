@@ -33,7 +33,7 @@
 //!
 //! # Frames
 //!
-//! Each frame is rendered when asked for: the body's cylinders by [`Rasterizer`], shaded in
+//! Each frame is rendered when asked for: the body's cylinders by [`Rasterizer`](ecpf_vision::Rasterizer), shaded in
 //! seeded clothing colours over the camera's background, plus Gaussian sensor noise
 //! (σ = [`DEFAULT_NOISE_SIGMA`] gray levels per channel) from a ChaCha8 stream seeded by (seed,
 //! camera, frame), so a frame's pixels do not depend on the order frames are requested in.
