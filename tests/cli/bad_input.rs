@@ -1114,6 +1114,34 @@ fn bad_command_lines() {
             &["--smooth NaN", "seconds"],
             &["--smooth", "NaN"],
         ),
+        case(
+            "keypoints-bad-row",
+            &["kp.csv", "line 3", "joint `wrist`"],
+            |dir| {
+                let seq = write_base(dir);
+                let path = dir.join("kp.csv");
+                fs::write(&path, "frame,joint,x_px,y_px\n1,l_wrist,1,2\n2,wrist,3,4\n").unwrap();
+                run_args(&seq, dir, &["--keypoints", text(&path)])
+            },
+        ),
+        case("keypoints-missing", &["absent.csv"], |dir| {
+            let seq = write_base(dir);
+            run_args(&seq, dir, &["--keypoints", text(&dir.join("absent.csv"))])
+        }),
+        case(
+            "keypoint-visibility-out-of-range",
+            &["--keypoint-visibility 1.5", "[0, 1]"],
+            |dir| {
+                let seq = write_base(dir);
+                let path = dir.join("kp.csv");
+                fs::write(&path, "frame,joint,x_px,y_px\n1,l_wrist,1,2\n").unwrap();
+                run_args(
+                    &seq,
+                    dir,
+                    &["--keypoints", text(&path), "--keypoint-visibility", "1.5"],
+                )
+            },
+        ),
         args_case(
             "oracle-unknown-part",
             &["--oracle depth,feet", "orientation"],

@@ -146,6 +146,11 @@ fn run_writes_every_output_and_they_read_back() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames"], 12);
     assert_eq!(summary["interrupted"], false);
+    assert!(summary["jump_frames"].is_array(), "{summary}");
+    assert!(
+        summary.get("keypoints").is_none(),
+        "no 2D scores without --keypoints"
+    );
     assert!(
         summary.get("fps").is_none(),
         "timings stay out of summary.json"

@@ -147,6 +147,15 @@ fn track(
     frames: &[i64],
     config: TrackerConfig,
 ) -> (RunSummary, Checked) {
+    track_with(source, frames, config, &RunOptions::default())
+}
+
+fn track_with(
+    source: &mut dyn FrameSource,
+    frames: &[i64],
+    config: TrackerConfig,
+    options: &RunOptions<'_>,
+) -> (RunSummary, Checked) {
     let info = source.info().clone();
     let matcher =
         ExemplarMatcher::new(crate::track::small_exemplars(), MatchParams::default()).unwrap();
@@ -158,8 +167,7 @@ fn track(
     )
     .unwrap();
     let mut sink = Checked::default();
-    let options = RunOptions::default();
-    let summary = run_tracker(source, frames, &[0], &mut tracker, &mut sink, &options).unwrap();
+    let summary = run_tracker(source, frames, &[0], &mut tracker, &mut sink, options).unwrap();
     (summary, sink)
 }
 
@@ -291,14 +299,40 @@ fn on_real_footage_the_track_is_kept_through_poor_silhouettes() {
     let frames = FrameSelection::default()
         .apply(info.frame_start, info.frame_count)
         .unwrap();
-    let (summary, _) = track(&mut source, &frames, TrackerConfig::default());
+    // Scored in 2D against MediaPipe's limb joints (data/real/sports2d-walk/reference).
+    let keypoints = ecpf::keypoints::read_keypoints_csv(&crate::repo_data(
+        "real/sports2d-walk/reference/mediapipe_2d.csv",
+    ))
+    .unwrap();
+    let options = RunOptions {
+        keypoints: Some(ecpf::run::KeypointReference {
+            keypoints: &keypoints,
+            min_visibility: 0.5,
+        }),
+        ..RunOptions::default()
+    };
+    let (summary, _) = track_with(&mut source, &frames, TrackerConfig::default(), &options);
+    let scored = summary.keypoints.expect("scored against the keypoints");
     eprintln!(
-        "{} frames, {} unobserved, (re-)initialised on {:?}",
+        "{} frames, {} unobserved, (re-)initialised on {:?}, jumps on {:?}, 2D {scored:?}",
         summary.frames,
         summary.unobserved.len(),
-        summary.initialized
+        summary.initialized,
+        summary.jumps,
     );
     assert_eq!(summary.frames, 117);
+    // Every frame has an estimate, and MediaPipe saw the limbs in every frame.
+    assert_eq!(scored.frames_scored, 117);
+    assert!(scored.joints_scored > 117 * 8, "{scored:?}");
+    // A track that follows the walker lands within a limb's width of the detector; one that
+    // lost him lands a body height away (about 250 px here). Measured: see the printout.
+    assert!(scored.median_px.unwrap() < 60.0, "{scored:?}");
+    assert!(
+        summary
+            .jumps
+            .iter()
+            .all(|f| !summary.initialized.contains(f))
+    );
     // Measured with this small exemplar set: 13 (re-)initialisations, 34 frames lost (14 and 40
     // with the matching's outlier cost at 0.25 instead of 0.15; 14 and 46 with the joints'
     // noise at 0.05 rad instead of 0.02; 16 and 44 before the floor cue cut a raised foot's

@@ -54,6 +54,10 @@ pub struct RunDescription {
     /// a diagnosis, see [`ecpf::run::parse_oracle`]); absent from the JSON without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub oracle: Option<String>,
+    /// The keypoint file the run is scored against in 2D (`ecpf run --keypoints`); absent from
+    /// the JSON without it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub keypoints_file: Option<String>,
 }
 
 /// The summary of a run, with the field names `--json` and `summary.json` promise. Nothing in
@@ -76,6 +80,13 @@ pub struct RunReport {
     pub unobserved_frames: Vec<i64>,
     /// Frames where the track was (re-)initialised.
     pub initialized_frames: Vec<i64>,
+    /// Frames not (re-)initialised where a joint moved more than 0.5 m from the frame before
+    /// ([`ecpf::run::RunSummary::jumps`]).
+    pub jump_frames: Vec<i64>,
+    /// The 2D distances of camera 0's projections to the keypoint file's joints
+    /// ([`ecpf::keypoints`]); absent from the JSON without `--keypoints`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub keypoints: Option<ecpf::keypoints::KeypointSummary>,
     /// Likelihood evaluations per frame.
     pub likelihood_evaluations_per_frame: f64,
     /// The particle weights' effective sample size after each frame's update, averaged over
@@ -144,6 +155,8 @@ impl RunReport {
             error: ErrorFigures::from(e),
             unobserved_frames: summary.unobserved.clone(),
             initialized_frames: summary.initialized.clone(),
+            jump_frames: summary.jumps.clone(),
+            keypoints: summary.keypoints,
             likelihood_evaluations_per_frame: summary.evaluations_per_frame,
             mean_effective_sample_size: summary.mean_effective_sample_size,
             interrupted: summary.interrupted,

@@ -10,6 +10,8 @@
 //! - [`bvh`]: BVH motion capture, mapped onto the body model's 15 joints;
 //! - [`synth`]: built-in synthetic takes rendered on the fly, with ground truth;
 //! - [`exemplars`]: building, saving, loading and caching EC-PF exemplar sets;
+//! - [`keypoints`]: scoring a run against 2D keypoints of another method (footage without 3D
+//!   ground truth);
 //! - [`run`]: the run loop, which streams frames through a tracker ([`ecpf_vision::Tracker`])
 //!   into a [`run::FrameSink`] and scores the result ([`metrics`]).
 //!
@@ -60,6 +62,7 @@ pub mod eval;
 pub mod exemplars;
 pub mod frames;
 pub mod gait;
+pub mod keypoints;
 pub mod metrics;
 pub mod mocap;
 pub mod run;

@@ -48,6 +48,18 @@ pub fn reprojection_error_px(camera: &Camera, estimate: &Joints, truth: &Joints)
     (count > 0).then(|| sum / count as Real)
 }
 
+/// How far a joint may move from one frame's estimate to the next without a re-initialisation
+/// before the track counts as having jumped, m (30 m/s at 60 Hz: no body part moves so fast).
+pub const JUMP_LIMIT_M: Real = 0.5;
+
+/// Whether some joint moved more than [`JUMP_LIMIT_M`] between two consecutive estimates.
+pub fn track_jumped(previous: &Joints, current: &Joints) -> bool {
+    previous
+        .iter()
+        .zip(current)
+        .any(|(a, b)| (a - b).norm() > JUMP_LIMIT_M)
+}
+
 /// The errors of one frame, aligned with the tracker's output.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FrameError {
@@ -168,5 +180,21 @@ impl ErrorSummary {
             root_aligned_mean_mm: mean_of(|f| f.root_aligned_error_mm),
             pelvis_depth_mean_abs_mm: mean_of(|f| f.pelvis_depth_error_mm.map(Real::abs)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ecpf_core::{JOINT_COUNT, Pt3};
+
+    #[test]
+    fn a_jump_is_one_joint_moving_more_than_the_limit() {
+        let before: Joints = [Pt3::new(1.0, 2.0, 0.5); JOINT_COUNT];
+        let mut after = before;
+        after[3].x += 0.9 * JUMP_LIMIT_M;
+        assert!(!track_jumped(&before, &after));
+        after[14].z += 1.1 * JUMP_LIMIT_M;
+        assert!(track_jumped(&before, &after));
     }
 }

@@ -17,6 +17,7 @@ use image::{DynamicImage, GrayImage};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::keypoints::{KeypointScorer, KeypointSummary, Keypoints};
 use crate::metrics::{ErrorSummary, FrameError};
 use crate::source::{Frame, FrameSource, Joints};
 
@@ -49,6 +50,19 @@ pub struct RunOptions<'a> {
     /// replaced every frame by the ground truth's (its state by IK), to measure what they cost
     /// the filter ([`ecpf_vision::ReferenceParts`]). Every frame must have ground truth.
     pub oracle: Option<ReferenceParts>,
+    /// When set, camera 0's projections of the estimates are scored against these 2D keypoints
+    /// ([`crate::keypoints`]; `ecpf run --keypoints`), into [`RunSummary::keypoints`].
+    pub keypoints: Option<KeypointReference<'a>>,
+}
+
+/// Reference keypoints to score a run against, and the least visibility a keypoint must have
+/// to be scored.
+#[derive(Debug, Clone, Copy)]
+pub struct KeypointReference<'a> {
+    /// The keypoints.
+    pub keypoints: &'a Keypoints,
+    /// Keypoints less visible than this are left out.
+    pub min_visibility: f64,
 }
 
 impl Default for RunOptions<'_> {
@@ -59,6 +73,7 @@ impl Default for RunOptions<'_> {
             stop: None,
             silhouettes: SilhouetteParams::default(),
             oracle: None,
+            keypoints: None,
         }
     }
 }
@@ -229,6 +244,12 @@ pub struct RunSummary {
     pub unobserved: Vec<i64>,
     /// Frames where the particles were (re-)initialised.
     pub initialized: Vec<i64>,
+    /// Frames not (re-)initialised where some joint of the estimate moved more than
+    /// [`crate::metrics::JUMP_LIMIT_M`] from the frame before's ([`crate::metrics::track_jumped`]):
+    /// the track's discontinuities.
+    pub jumps: Vec<i64>,
+    /// The 2D distances to the reference keypoints, when [`RunOptions::keypoints`] gave some.
+    pub keypoints: Option<KeypointSummary>,
     /// The 3D error statistics.
     pub error: ErrorSummary,
     /// The per-frame errors, aligned with the frames.
@@ -252,7 +273,7 @@ impl RunSummary {
     /// The summary of a run stopped before its first frame (Ctrl-C while it was starting):
     /// no frame, interrupted.
     pub fn interrupted_before_start() -> Self {
-        let mut state = RunState::new(0);
+        let mut state = RunState::new(0, None);
         state.interrupted = true;
         state.summary()
     }
@@ -350,7 +371,7 @@ pub fn run_tracker(
     sink: &mut dyn FrameSink,
     options: &RunOptions<'_>,
 ) -> Result<RunSummary> {
-    let mut state = RunState::new(frames.len());
+    let mut state = RunState::new(frames.len(), options.keypoints);
     track_frames(source, frames, cameras, tracker, sink, options, &mut state)?;
     let mut summary = state.summary();
     if let Some(sigma_s) = options.smoothing_sigma_s {
@@ -420,6 +441,10 @@ struct RunState {
     per_frame: Vec<FrameError>,
     unobserved: Vec<i64>,
     initialized: Vec<i64>,
+    jumps: Vec<i64>,
+    /// The last estimate's joints, for the jumps.
+    last_joints: Option<Joints>,
+    keypoints: Option<KeypointScorer>,
     estimated: usize,
     evaluations: usize,
     /// The effective sample sizes summed, and the frames they were taken on.
@@ -430,12 +455,16 @@ struct RunState {
 }
 
 impl RunState {
-    fn new(frames: usize) -> Self {
+    fn new(frames: usize, keypoints: Option<KeypointReference<'_>>) -> Self {
         Self {
+            keypoints: keypoints
+                .map(|k| KeypointScorer::new(k.keypoints.clone(), k.min_visibility)),
             times: StageTimes::default(),
             per_frame: Vec::with_capacity(frames),
             unobserved: Vec::new(),
             initialized: Vec::new(),
+            jumps: Vec::new(),
+            last_joints: None,
             estimated: 0,
             evaluations: 0,
             effective_sample_size: (0.0, 0),
@@ -451,6 +480,8 @@ impl RunState {
             estimated: self.estimated,
             unobserved: self.unobserved.clone(),
             initialized: self.initialized.clone(),
+            jumps: self.jumps.clone(),
+            keypoints: self.keypoints.as_ref().map(KeypointScorer::summary),
             error: ErrorSummary::from_frames(&self.per_frame),
             per_frame: self.per_frame.clone(),
             times: self.times,
@@ -585,6 +616,18 @@ fn track_frames(
         let error = match &result.joints_in_world {
             Some(est) => {
                 state.estimated += 1;
+                if let Some(last) = &state.last_joints
+                    && !result.initialized
+                    && crate::metrics::track_jumped(last, est)
+                {
+                    state.jumps.push(number);
+                }
+                state.last_joints = Some(*est);
+                if let (Some(scorer), Some(camera)) =
+                    (&mut state.keypoints, tracker.cameras().first())
+                {
+                    scorer.score(number, est, camera);
+                }
                 FrameError::new(number, est, truth.as_ref(), &eval_cameras)
             }
             None => FrameError::without_figures(number),

@@ -188,6 +188,13 @@ pub(super) struct RunArgs {
     /// not results.
     #[arg(long, value_name = "PARTS")]
     pub(super) oracle: Option<String>,
+    /// Score camera 0's 2D joints against this keypoint CSV (frame,joint,x_px,y_px[,visibility]:
+    /// another method's joints on footage without 3D ground truth)
+    #[arg(long, value_name = "FILE")]
+    pub(super) keypoints: Option<PathBuf>,
+    /// Leave out keypoints less visible than this (with --keypoints)
+    #[arg(long, value_name = "V", default_value_t = 0.5)]
+    pub(super) keypoint_visibility: f64,
     /// Replace existing outputs.
     #[arg(long)]
     pub(super) force: bool,

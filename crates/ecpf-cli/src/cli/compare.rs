@@ -136,6 +136,7 @@ pub(super) fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
                 stop: Some(stop),
                 silhouettes: setup.config.silhouettes,
                 oracle: None,
+                keypoints: None,
             };
             let summary = run_tracker(
                 setup.source.as_mut(),

@@ -143,6 +143,19 @@ pub(super) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             Ok(parts)
         })
         .transpose()?;
+    let keypoints = args
+        .keypoints
+        .as_deref()
+        .map(|path| {
+            if !(0.0..=1.0).contains(&args.keypoint_visibility) {
+                bail!(BadInput(anyhow::anyhow!(
+                    "--keypoint-visibility {}: expected a value in [0, 1]",
+                    args.keypoint_visibility
+                )));
+            }
+            ecpf::keypoints::read_keypoints_csv(path).map_err(bad)
+        })
+        .transpose()?;
     let info = setup.info.clone();
     let frames = args
         .selection
@@ -166,6 +179,7 @@ pub(super) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         seed: tracker_config.particles.seed,
         init: args.take.init.clone(),
         oracle: oracle.as_ref().map(ecpf::run::oracle_name),
+        keypoints_file: args.keypoints.as_ref().map(|p| p.display().to_string()),
     };
     // The outputs exist from here on; whatever stops the run (Ctrl-C included) finishes them
     // with the frames done, none if it stops while the exemplars load.
@@ -230,6 +244,10 @@ pub(super) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
             stop: Some(stop),
             silhouettes: setup.config.silhouettes,
             oracle,
+            keypoints: keypoints.as_ref().map(|k| ecpf::run::KeypointReference {
+                keypoints: k,
+                min_visibility: args.keypoint_visibility,
+            }),
         };
         run_tracker(
             setup.source.as_mut(),
@@ -361,13 +379,33 @@ pub(super) fn print_report(report: &RunReport, timing: &Timing, take_cameras: us
             );
         }
     }
+    if let (Some(k), Some(file)) = (&report.keypoints, &report.run.keypoints_file) {
+        let px = |v: Option<f64>| v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.1} px"));
+        println!(
+            "2D joints against {file}: median {}, p90 {}, mean {} ({} joints in {} frames; {} frames of the file not scored)",
+            px(k.median_px),
+            px(k.p90_px),
+            px(k.mean_px),
+            k.joints_scored,
+            k.frames_scored,
+            k.frames_missed
+        );
+    }
+    let plural = |n: usize| if n == 1 { "" } else { "s" };
+    let (inits, jumps) = (report.initialized_frames.len(), report.jump_frames.len());
+    println!(
+        "continuity: {inits} (re-)initialisation{}, {jumps} jump{} of a joint by more than {} m between frames",
+        plural(inits),
+        plural(jumps),
+        ecpf::metrics::JUMP_LIMIT_M,
+    );
     if !report.unobserved_frames.is_empty() {
         let frames = &report.unobserved_frames;
         let list: Vec<String> = frames.iter().take(8).map(|n| n.to_string()).collect();
         println!(
             "no usable observation in {} frame{}: {}{}",
             frames.len(),
-            if frames.len() == 1 { "" } else { "s" },
+            plural(frames.len()),
             list.join(", "),
             if frames.len() > 8 { ", ..." } else { "" }
         );

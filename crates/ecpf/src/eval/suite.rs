@@ -252,7 +252,8 @@ pub struct SuiteRow {
     pub exemplar_mm: Option<Real>,
     /// Frames where the track was (re-)initialised.
     pub reinitialised: usize,
-    /// Frames not re-initialised where a joint moved more than 0.5 m from the frame before.
+    /// Frames not re-initialised where a joint moved more than 0.5 m from the frame before
+    /// ([`crate::run::RunSummary::jumps`]).
     pub jumps: usize,
     /// Likelihood evaluations per frame, on average.
     pub evaluations_per_frame: Real,
@@ -262,23 +263,12 @@ pub struct SuiteRow {
 #[derive(Default)]
 struct RowSink {
     exemplar_errors: Vec<Real>,
-    last: Option<crate::source::Joints>,
-    jumps: usize,
 }
 
 impl FrameSink for RowSink {
     fn frame(&mut self, record: &FrameRecord<'_>) -> Result<()> {
         if let (Some(e), Some(t)) = (record.exemplar_joints, record.truth) {
             self.exemplar_errors.push(joint_error_mm(e, t));
-        }
-        if let Some(joints) = &record.result.joints_in_world {
-            if let Some(last) = &self.last
-                && !record.result.initialized
-                && joints.iter().zip(last).any(|(a, b)| (a - b).norm() > 0.5)
-            {
-                self.jumps += 1;
-            }
-            self.last = Some(*joints);
         }
         Ok(())
     }
@@ -355,7 +345,7 @@ pub fn run_take(
         depth_mm: summary.error.pelvis_depth_mean_abs_mm,
         exemplar_mm: mean(&sink.exemplar_errors),
         reinitialised: summary.initialized.len(),
-        jumps: sink.jumps,
+        jumps: summary.jumps.len(),
         evaluations_per_frame: summary.evaluations_per_frame,
     })
 }
