@@ -758,3 +758,56 @@ proptest! {
         prop_assert_eq!(&out, &imageproc::morphology::close(&mask, Norm::L1, r as u8));
     }
 }
+
+/// The shadow test (MOG2's): with `shadow_brightness` below 1, a learned colour darkened with its
+/// chromaticity kept is background, a darkening beyond `τ` and another colour stay foreground;
+/// with the default (off) the shadow is foreground like any change.
+#[test]
+fn shadows_are_background_only_when_the_test_is_on() {
+    let scene = [120u8, 160, 100];
+    let frames: Vec<Vec<u8>> = (0..30)
+        .map(|i| {
+            let noise = [0i16, 2, -2, 1, -1][i % 5];
+            std::iter::repeat_n(scene, 4)
+                .flatten()
+                .map(|v| (i16::from(v) + noise) as u8)
+                .collect()
+        })
+        .collect();
+    let classify = |shadow_brightness: f32| -> Vec<u8> {
+        let params = BackgroundParams {
+            shadow_brightness,
+            ..BackgroundParams::default()
+        };
+        let mut model = BackgroundModel::new(2, 2, 3, params).unwrap();
+        model
+            .learn_from_frames(
+                frames
+                    .iter()
+                    .map(|f| BackgroundFrame::new(f, 2, 2, 3).unwrap()),
+            )
+            .unwrap();
+        let shade = |a: f32| scene.map(|v| (f32::from(v) * a).round() as u8);
+        // Pixels: the scene, its shadow at 0.6, a deep shadow at 0.3, a blue shirt.
+        let test: Vec<u8> = [scene, shade(0.6), shade(0.3), [40, 50, 140]]
+            .into_iter()
+            .flatten()
+            .collect();
+        let mut mask = GrayImage::new(2, 2);
+        model
+            .classify_into(BackgroundFrame::new(&test, 2, 2, 3).unwrap(), &mut mask)
+            .unwrap();
+        mask.into_raw()
+    };
+    assert_eq!(classify(0.5), vec![0, 0, 255, 255]);
+    assert_eq!(classify(1.0), vec![0, 255, 255, 255]);
+    assert_eq!(BackgroundParams::default().shadow_brightness, 1.0);
+    assert!(
+        BackgroundParams {
+            shadow_brightness: 0.0,
+            ..BackgroundParams::default()
+        }
+        .validate()
+        .is_err()
+    );
+}

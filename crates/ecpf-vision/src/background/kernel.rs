@@ -23,6 +23,8 @@ pub(super) struct Kernel {
     /// `(2π)^(−C/2)`.
     norm: f32,
     inv_c: f32,
+    /// `τ` of the shadow test; 1 or more turns it off.
+    shadow_tau: f32,
 }
 
 impl Kernel {
@@ -42,6 +44,7 @@ impl Kernel {
             fg_level: p.foreground_prior * u / (1.0 - p.foreground_prior),
             norm: (2.0 * std::f32::consts::PI).powf(-0.5 * cf),
             inv_c: 1.0 / cf,
+            shadow_tau: p.shadow_brightness,
         }
     }
 
@@ -83,7 +86,47 @@ impl Kernel {
             return true;
         }
         // P_fg u > (1 − P_fg) p / wsum, with p lacking the (2π)^(−C/2) factor.
-        self.fg_level * wsum > self.norm * p
+        self.fg_level * wsum > self.norm * p && !(C == 3 && self.shadow::<C>(x, w, m, v))
+    }
+
+    /// True if `x` is a cast shadow on one of the background components of the pixel: the
+    /// component's colour darkened by a factor `a` in `[τ, 1]` and otherwise within the match
+    /// threshold (`|x − a μ|² < λ² C σ² a²`), the test of OpenCV's `BackgroundSubtractorMOG2`
+    /// (Prati et al., "Detecting moving shadows", PAMI 2003). Colour frames only: in gray every
+    /// darker value passes.
+    #[inline]
+    fn shadow<const C: usize>(&self, x: &[u8], w: &[f32], m: &[f32], v: &[f32]) -> bool {
+        if self.shadow_tau >= 1.0 {
+            return false;
+        }
+        let mut wsum = 0.0f32;
+        for j in 0..self.k {
+            if w[j] <= 0.0 {
+                break;
+            }
+            let mean = &m[j * C..(j + 1) * C];
+            let (mut dot, mut norm2) = (0.0f32, 0.0f32);
+            for (xc, mc) in x[..C].iter().zip(mean) {
+                dot += f32::from(*xc) * mc;
+                norm2 += mc * mc;
+            }
+            if norm2 > 0.0 && dot <= norm2 && dot >= self.shadow_tau * norm2 {
+                let a = dot / norm2;
+                let mut d2 = 0.0f32;
+                for (xc, mc) in x[..C].iter().zip(mean) {
+                    let d = a * mc - f32::from(*xc);
+                    d2 += d * d;
+                }
+                if d2 < self.match2 * v[j] * a * a {
+                    return true;
+                }
+            }
+            wsum += w[j];
+            if wsum > self.ratio {
+                break;
+            }
+        }
+        false
     }
 
     /// Classifies one row: `x` holds `W·C` bytes, `w, m, v` the row's mixtures, `out` `W` bytes.

@@ -41,6 +41,15 @@ pub struct BackgroundParams {
     /// `P_fg`: prior probability that a pixel is foreground, in `(0, 1)`; the classifier's
     /// operating point (larger = more foreground). Default 0.5.
     pub foreground_prior: f32,
+    /// `τ`: the darkest a cast shadow may make the background, as a fraction of its
+    /// brightness, in `(0, 1]`. A colour pixel that is foreground by the mixture but is one of
+    /// its background colours darkened by a factor in `[τ, 1]`, with the same chromaticity, is
+    /// background (the shadow test of OpenCV's `BackgroundSubtractorMOG2`, which uses 0.5).
+    /// 1 turns the test off; gray frames never use it. Default 1 (off): at 0.5 it also takes
+    /// clothing that is a darker shade of what lies behind it (a grey shirt before a grey
+    /// wall) and tore holes in the silhouettes, on the real walk and on the evaluation suite
+    /// (docs/EXPERIMENTS.md, "Cast shadows").
+    pub shadow_brightness: f32,
 }
 
 impl Default for BackgroundParams {
@@ -55,6 +64,7 @@ impl Default for BackgroundParams {
             max_variance: 900.0,
             initial_weight: 0.05,
             foreground_prior: 0.5,
+            shadow_brightness: 1.0,
         }
     }
 }
@@ -138,6 +148,7 @@ impl BackgroundParams {
                 "a finite number in (0, 1)",
             ));
         }
+        check_rate("shadow_brightness", self.shadow_brightness)?;
         Ok(())
     }
 }
@@ -286,8 +297,11 @@ fn check_channels(channels: usize) -> Result<()> {
 /// foreground density `u = 256^−C` weighted by the prior `P_fg` =
 /// [`foreground_prior`](BackgroundParams::foreground_prior): a pixel is foreground when
 /// `P_fg · u > (1 − P_fg) · p(x | bg)`. An untrained pixel (no component yet) is foreground.
-/// Cast shadows are **not** modelled: a shadow that darkens the background beyond the model's
-/// spread is foreground.
+/// Cast shadows: with [`shadow_brightness`](BackgroundParams::shadow_brightness) `τ` below 1,
+/// a colour pixel that is foreground by the mixture but is one of its background colours
+/// darkened by a factor in `[τ, 1]` with the same chromaticity is background (MOG2's test).
+/// Otherwise (the default), and always in gray frames, a shadow that darkens the background
+/// beyond the model's spread is foreground.
 ///
 /// # Learning
 ///
