@@ -80,7 +80,8 @@ pub struct RunReport {
     pub unobserved_frames: Vec<i64>,
     /// Frames where the track was (re-)initialised.
     pub initialized_frames: Vec<i64>,
-    /// Frames not (re-)initialised where a joint moved more than 0.5 m from the frame before
+    /// Frames not (re-)initialised where a joint moved more than 0.5 m a frame from the last
+    /// estimate
     /// ([`ecpf::run::RunSummary::jumps`]).
     pub jump_frames: Vec<i64>,
     /// The 2D distances of camera 0's projections to the keypoint file's joints

@@ -49,15 +49,19 @@ pub fn reprojection_error_px(camera: &Camera, estimate: &Joints, truth: &Joints)
 }
 
 /// How far a joint may move from one frame's estimate to the next without a re-initialisation
-/// before the track counts as having jumped, m (30 m/s at 60 Hz: no body part moves so fast).
+/// before the track counts as having jumped, m per frame interval of the take (15 m/s at
+/// 30 Hz: no body part moves so fast).
 pub const JUMP_LIMIT_M: Real = 0.5;
 
-/// Whether some joint moved more than [`JUMP_LIMIT_M`] between two consecutive estimates.
-pub fn track_jumped(previous: &Joints, current: &Joints) -> bool {
+/// Whether some joint moved more than [`JUMP_LIMIT_M`] per frame interval between two
+/// estimates `frames_apart` frames of the take apart (1 for consecutive frames; more across
+/// dropped or skipped frames).
+pub fn track_jumped(previous: &Joints, current: &Joints, frames_apart: i64) -> bool {
+    let limit_m = JUMP_LIMIT_M * frames_apart.max(1) as Real;
     previous
         .iter()
         .zip(current)
-        .any(|(a, b)| (a - b).norm() > JUMP_LIMIT_M)
+        .any(|(a, b)| (a - b).norm() > limit_m)
 }
 
 /// The errors of one frame, aligned with the tracker's output.
@@ -193,8 +197,12 @@ mod tests {
         let before: Joints = [Pt3::new(1.0, 2.0, 0.5); JOINT_COUNT];
         let mut after = before;
         after[3].x += 0.9 * JUMP_LIMIT_M;
-        assert!(!track_jumped(&before, &after));
+        assert!(!track_jumped(&before, &after, 1));
         after[14].z += 1.1 * JUMP_LIMIT_M;
-        assert!(track_jumped(&before, &after));
+        assert!(track_jumped(&before, &after, 1));
+        // Across dropped frames the limit grows with the frames between.
+        assert!(!track_jumped(&before, &after, 2));
+        after[14].z += 1.0 * JUMP_LIMIT_M;
+        assert!(track_jumped(&before, &after, 2));
     }
 }

@@ -245,8 +245,8 @@ pub struct RunSummary {
     /// Frames where the particles were (re-)initialised.
     pub initialized: Vec<i64>,
     /// Frames not (re-)initialised where some joint of the estimate moved more than
-    /// [`crate::metrics::JUMP_LIMIT_M`] from the frame before's ([`crate::metrics::track_jumped`]):
-    /// the track's discontinuities.
+    /// [`crate::metrics::JUMP_LIMIT_M`] per frame interval from the last estimate's
+    /// ([`crate::metrics::track_jumped`]): the track's discontinuities.
     pub jumps: Vec<i64>,
     /// The 2D distances to the reference keypoints, when [`RunOptions::keypoints`] gave some.
     pub keypoints: Option<KeypointSummary>,
@@ -442,8 +442,8 @@ struct RunState {
     unobserved: Vec<i64>,
     initialized: Vec<i64>,
     jumps: Vec<i64>,
-    /// The last estimate's joints, for the jumps.
-    last_joints: Option<Joints>,
+    /// The last estimate's frame number and joints, for the jumps.
+    last_joints: Option<(i64, Joints)>,
     keypoints: Option<KeypointScorer>,
     estimated: usize,
     evaluations: usize,
@@ -616,13 +616,13 @@ fn track_frames(
         let error = match &result.joints_in_world {
             Some(est) => {
                 state.estimated += 1;
-                if let Some(last) = &state.last_joints
+                if let Some((last_number, last)) = &state.last_joints
                     && !result.initialized
-                    && crate::metrics::track_jumped(last, est)
+                    && crate::metrics::track_jumped(last, est, number - last_number)
                 {
                     state.jumps.push(number);
                 }
-                state.last_joints = Some(*est);
+                state.last_joints = Some((number, *est));
                 if let (Some(scorer), Some(camera)) =
                     (&mut state.keypoints, tracker.cameras().first())
                 {

@@ -64,7 +64,15 @@ pub(super) fn eval_command(args: &EvalArgs) -> anyhow::Result<ExitCode> {
                 eprintln!("interrupted; nothing written");
                 return Ok(ExitCode::from(130));
             }
-            let row = run_take(&folder, condition, &exemplars, &config.tracker, stop)?;
+            let row = run_take(
+                &folder,
+                condition,
+                &exemplars,
+                &config.tracker,
+                &config.matching,
+                &config.silhouettes,
+                stop,
+            )?;
             eprintln!(
                 "  {:<5} init {:<4} body {:<7} mean {:>5} mm",
                 condition.filter.name(),

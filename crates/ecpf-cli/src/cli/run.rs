@@ -394,7 +394,7 @@ pub(super) fn print_report(report: &RunReport, timing: &Timing, take_cameras: us
     let plural = |n: usize| if n == 1 { "" } else { "s" };
     let (inits, jumps) = (report.initialized_frames.len(), report.jump_frames.len());
     println!(
-        "continuity: {inits} (re-)initialisation{}, {jumps} jump{} of a joint by more than {} m between frames",
+        "continuity: {inits} (re-)initialisation{}, {jumps} jump{} of a joint by more than {} m a frame",
         plural(inits),
         plural(jumps),
         ecpf::metrics::JUMP_LIMIT_M,

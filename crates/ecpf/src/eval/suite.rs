@@ -12,7 +12,8 @@ use std::sync::Arc;
 
 use ecpf_core::{BodyModel, BodyShape, Real};
 use ecpf_vision::{
-    ExemplarMatcher, ExemplarSet, FilterKind, MatchParams, Progress, Tracker, TrackerConfig,
+    ExemplarMatcher, ExemplarSet, FilterKind, MatchParams, Progress, SilhouetteParams, Tracker,
+    TrackerConfig,
 };
 use serde::Serialize;
 
@@ -252,7 +253,7 @@ pub struct SuiteRow {
     pub exemplar_mm: Option<Real>,
     /// Frames where the track was (re-)initialised.
     pub reinitialised: usize,
-    /// Frames not re-initialised where a joint moved more than 0.5 m from the frame before
+    /// Frames not re-initialised where a joint moved more than 0.5 m a frame from the last estimate
     /// ([`crate::run::RunSummary::jumps`]).
     pub jumps: usize,
     /// Likelihood evaluations per frame, on average.
@@ -286,12 +287,16 @@ fn budget(filter: FilterKind, config: &mut TrackerConfig) {
 }
 
 /// Runs `condition` on the sequence folder `folder` with `exemplars` (EC-PF always uses them;
-/// the baselines only to start automatically).
+/// the baselines only to start automatically), the tracker settings `base` (the condition sets
+/// the filter and its budget), the exemplar matching `matching` and the silhouettes
+/// `silhouettes` (the takes have no masks).
 pub fn run_take(
     folder: &Path,
     condition: &Condition,
     exemplars: &Arc<ExemplarSet>,
     base: &TrackerConfig,
+    matching: &MatchParams,
+    silhouettes: &SilhouetteParams,
     progress: &dyn Progress,
 ) -> Result<SuiteRow> {
     let mut source = Sequence::open(folder)?;
@@ -310,7 +315,7 @@ pub fn run_take(
     })?;
     let needs = condition.filter == FilterKind::Ecpf || !condition.init_gt;
     let matcher = needs
-        .then(|| ExemplarMatcher::new(Arc::clone(exemplars), MatchParams::default()))
+        .then(|| ExemplarMatcher::new(Arc::clone(exemplars), *matching))
         .transpose()?;
     let mut tracker = Tracker::new(config, model, vec![info.cameras[0].clone()], matcher)?;
     let frames: Vec<i64> = info.frame_numbers().collect();
@@ -322,6 +327,7 @@ pub fn run_take(
             InitMode::Auto
         },
         stop: None,
+        silhouettes: *silhouettes,
         ..RunOptions::default()
     };
     if progress.cancelled() {
