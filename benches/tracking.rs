@@ -2,7 +2,8 @@
 //! shapeme ranking, representative-shape-context pruning, Kuhn–Munkres matching, transfer,
 //! lifting and IK) against exemplar sets of 100 to 5 000, and one full EC-PF step (edge map,
 //! exemplar estimate, particles) for 100 to 10 000 particles and image sizes from 320×240 to
-//! 1280×960.
+//! 1280×960; and a whole `ecpf run --input DIR --out OUT` pass over a folder take (decoding,
+//! silhouettes from the background model, features, filter and the results files).
 //!
 //! Lives in ecpf-cli's bench targets because it needs the built-in exemplar set and takes.
 //! Sets larger than the built-in 400 are the built-in exemplars repeated with their points
@@ -10,8 +11,13 @@
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
+use std::sync::Arc;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use ecpf::FrameSource;
+use ecpf::run::{RunOptions, run_tracker};
+use ecpf::sequence::{FrameFormat, Sequence, WriteOptions, write_sequence};
+use ecpf_cli::output::{ResultsWriter, RunDescription};
 use ecpf_core::rng::splitmix64;
 use ecpf_core::{BodyModel, BodyState, Camera, FilterConfig, Intrinsics, Pt3, Real};
 use ecpf_vision::{
@@ -206,5 +212,67 @@ fn bench_ecpf_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_exemplar_estimate, bench_ecpf_step);
+/// A whole `ecpf run --input DIR --out OUT` pass as the command runs it, with the default
+/// settings and set: 30 frames of the built-in walk written as a folder of JPEG frames without
+/// masks (so the silhouettes come from the background model learned on the take), decoded,
+/// tracked by EC-PF on camera 0 and written by the results sink (CSV, BVH, summary, plot).
+fn bench_folder_pass(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("ecpf-bench-pass-{}", std::process::id()));
+    let take_dir = dir.join("take");
+    let mut take = ecpf::synth::builtin("walk", 1).unwrap().with_masks(false);
+    let frames: Vec<i64> = (1..=30).collect();
+    let options = WriteOptions {
+        force: true,
+        frame_format: FrameFormat::Jpeg { quality: 90 },
+    };
+    write_sequence(&mut take, &frames, &take_dir, &options).unwrap();
+    let set = Arc::new(default_set());
+    let mut g = c.benchmark_group("folder_pass");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(frames.len() as u64));
+    g.bench_function("walk_30_jpeg_frames_no_masks", |b| {
+        b.iter(|| {
+            let mut source = Sequence::open(&take_dir).unwrap();
+            let info = source.info().clone();
+            let config = TrackerConfig::default();
+            let matcher = ExemplarMatcher::new(Arc::clone(&set), MatchParams::default()).unwrap();
+            let model = BodyModel::new(info.body).unwrap();
+            let description = RunDescription {
+                filter: "ecpf".into(),
+                sequence: info.name.clone(),
+                cameras: vec![0],
+                particles: config.particles.particles,
+                layers: 1,
+                seed: config.particles.seed,
+                init: "auto".into(),
+                oracle: None,
+                keypoints_file: None,
+            };
+            let cameras = vec![info.cameras[0].clone()];
+            let mut tracker = Tracker::new(config, model.clone(), cameras, Some(matcher)).unwrap();
+            let out = dir.join("out");
+            let mut sink =
+                ResultsWriter::create(&out, true, description, &info, model, false).unwrap();
+            let summary = run_tracker(
+                &mut source,
+                &frames,
+                &[0],
+                &mut tracker,
+                &mut sink,
+                &RunOptions::default(),
+            )
+            .unwrap();
+            black_box(summary.estimated)
+        })
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(
+    benches,
+    bench_exemplar_estimate,
+    bench_ecpf_step,
+    bench_folder_pass
+);
 criterion_main!(benches);
