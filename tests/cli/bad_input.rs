@@ -680,8 +680,11 @@ fn bad_frames() {
         take_case("frame-missing-mid-take", &["seq/cam1/000003.png"], |seq| {
             fs::remove_file(frame(seq, 1, 3)).unwrap();
         }),
-        take_case("frame-missing-camera-3", &["seq/cam3/000004.png"], |seq| {
-            fs::remove_file(frame(seq, 3, 4)).unwrap()
+        // Only the tracked cameras' frames are read: the gap matters with `--cameras all`.
+        case("frame-missing-camera-3", &["seq/cam3/000004.png"], |dir| {
+            let seq = write_base(dir);
+            fs::remove_file(frame(&seq, 3, 4)).unwrap();
+            run_args(&seq, dir, &["--cameras", "all"])
         }),
         take_case(
             "png-truncated-mid-take",

@@ -326,6 +326,40 @@ fn writing_a_take_and_reading_it_back_gives_identical_frames_and_ground_truth() 
     assert!(seq.background(0, 3).is_err());
 }
 
+/// `frame_of_cameras` gives the same views as `frame`, only those asked for and in that
+/// order, from a folder, the built-in renderer and the trait's default (the memory source);
+/// a camera that is not there is an error.
+#[test]
+fn frames_of_some_cameras_are_the_full_frame_s_views() {
+    let scratch = Scratch::new("frame-of-cameras");
+    let out = scratch.path().join("take");
+    let mut memory = memory_source();
+    let frames: Vec<i64> = memory.info().frame_numbers().collect();
+    write_sequence(&mut memory, &frames, &out, &WriteOptions::default()).unwrap();
+    let mut folder = Sequence::open(&out).unwrap();
+    let mut builtin = ecpf::synth::builtin("walk", 1).unwrap();
+    let sources: [(&str, &mut dyn FrameSource, i64); 3] = [
+        ("memory", &mut memory, 11),
+        ("folder", &mut folder, 11),
+        ("built-in", &mut builtin, 3),
+    ];
+    for (name, source, n) in sources {
+        let full = source.frame(n).unwrap();
+        for cameras in [vec![1], vec![1, 0], vec![0, 1, 1]] {
+            let some = source.frame_of_cameras(n, &cameras).unwrap();
+            assert_eq!(some.number, n);
+            assert_eq!(some.views.len(), cameras.len(), "{name} {cameras:?}");
+            for (view, &c) in some.views.iter().zip(&cameras) {
+                assert_eq!(view.image, full.views[c].image, "{name} {cameras:?}");
+                assert_eq!(view.mask, full.views[c].mask, "{name} {cameras:?}");
+            }
+        }
+        let cameras = source.info().cameras.len();
+        let err = source.frame_of_cameras(n, &[0, cameras]).unwrap_err();
+        assert!(err.to_string().contains("camera"), "{name}: {err}");
+    }
+}
+
 #[test]
 fn a_sparse_selection_is_renumbered_from_its_first_frame() {
     let scratch = Scratch::new("sparse");

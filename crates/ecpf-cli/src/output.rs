@@ -387,10 +387,10 @@ impl ResultsWriter {
     }
 
     fn write_overlay(&self, record: &FrameRecord<'_>, camera: &Camera) -> Result<()> {
-        let Some(&c) = record.cameras.first() else {
+        let Some(view) = record.frame.views.first() else {
             return Ok(());
         };
-        let mut image = record.frame.views[c].image.to_rgb8();
+        let mut image = view.image.to_rgb8();
         if let Some(mask) = record.silhouettes.and_then(|s| s.first()) {
             draw_outline(&mut image, mask, OUTLINE_COLOUR);
         }

@@ -94,7 +94,8 @@ pub struct FrameRecord<'a> {
     pub error: Option<&'a FrameError>,
     /// The ground truth, for display and evaluation only.
     pub truth: Option<&'a Joints>,
-    /// The frame as read, every camera of the take.
+    /// The frame as read: one view per tracked camera, in the order of `cameras` (the other
+    /// cameras of the take are not read).
     pub frame: &'a Frame,
     /// The take's cameras the tracker uses, as indices into [`crate::SequenceInfo::cameras`].
     pub cameras: &'a [usize],
@@ -140,7 +141,7 @@ impl<'a> FrameRecord<'a> {
         let camera = self.cameras[slot];
         let encoded = cell.get_or_init(|| {
             let mut out = Vec::new();
-            encode_jpeg(&self.frame.views[camera].image, &mut out)
+            encode_jpeg(&self.frame.views[slot].image, &mut out)
                 .map(|()| out)
                 .map_err(|e| e.to_string())
         });
@@ -340,8 +341,8 @@ fn learn_silhouettes(
             let count = params.self_learning_frames.max(1);
             let step = (frames.len() / count).max(1);
             for &n in frames.iter().step_by(step).take(count) {
-                let frame = source.frame(n)?;
-                images.push(frame.views[c].image.clone());
+                let mut frame = source.frame_of_cameras(n, &[c])?;
+                images.push(frame.views.swap_remove(0).image);
             }
         }
         out.push(Silhouettes::learn(
@@ -546,13 +547,12 @@ fn track_frames(
             break;
         }
         let t0 = Instant::now();
-        let frame: Frame = source.frame(number)?;
+        let frame: Frame = source.frame_of_cameras(number, cameras)?;
         let t1 = Instant::now();
         grays.resize(cameras.len(), GrayImage::new(1, 1));
         masks.resize(cameras.len(), GrayImage::new(1, 1));
         let mut have_masks = true;
-        for (slot, &c) in cameras.iter().enumerate() {
-            let view = &frame.views[c];
+        for (slot, view) in frame.views.iter().enumerate() {
             luma_into(&view.image, &mut grays[slot]);
             match (&view.mask, silhouettes.as_mut()) {
                 (Some(m), _) => {

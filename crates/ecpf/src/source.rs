@@ -48,12 +48,13 @@ pub struct View {
     pub mask: Option<GrayImage>,
 }
 
-/// One frame: a view per camera, in camera order.
+/// One frame: a view per camera read ([`FrameSource::frame`]: every camera, in camera order;
+/// [`FrameSource::frame_of_cameras`]: those asked for, in that order).
 #[derive(Debug, Clone)]
 pub struct Frame {
     /// The source's frame number (kept through every frame manipulation).
     pub number: i64,
-    /// One view per camera.
+    /// One view per camera read.
     pub views: Vec<View>,
 }
 
@@ -68,6 +69,17 @@ pub trait FrameSource {
     /// Reads (or renders) frame `number`, one of [`SequenceInfo::frame_numbers`].
     fn frame(&mut self, number: i64) -> Result<Frame>;
 
+    /// Reads (or renders) frame `number` of the cameras `cameras` only (indices into
+    /// [`SequenceInfo::cameras`]): the frame's `views` hold one view per entry of `cameras`, in
+    /// that order. A tracker on one camera of a four-camera take needs a quarter of the
+    /// decoding. The default reads every camera with [`FrameSource::frame`] and keeps those
+    /// asked for; the folder and built-in sources decode or render only those.
+    fn frame_of_cameras(&mut self, number: i64, cameras: &[usize]) -> Result<Frame> {
+        let frame = self.frame(number)?;
+        let views = pick_views(frame.views.into_iter().map(Some).collect(), cameras)?;
+        Ok(Frame { number, views })
+    }
+
     /// Reads (or renders) empty-scene background frame `index` (0-based, below
     /// `background_count`) of camera `camera`.
     fn background(&mut self, camera: usize, index: usize) -> Result<DynamicImage>;
@@ -76,4 +88,27 @@ pub trait FrameSource {
     /// invalid motion capture). For evaluation, `--init gt` and the `--oracle` diagnosis only: a
     /// tracker never calls it.
     fn ground_truth(&mut self, number: i64) -> Result<Option<Joints>>;
+}
+
+/// The views of `cameras`, in that order, out of `all` (indexed by camera; `None` where a
+/// camera was not read): the first use of a camera moves its view, a repeat clones it.
+pub(crate) fn pick_views(mut all: Vec<Option<View>>, cameras: &[usize]) -> Result<Vec<View>> {
+    let mut views: Vec<View> = Vec::with_capacity(cameras.len());
+    for (slot, &c) in cameras.iter().enumerate() {
+        let view = match all.get_mut(c).and_then(Option::take) {
+            Some(v) => v,
+            None => match cameras[..slot].iter().position(|&e| e == c) {
+                Some(earlier) => views[earlier].clone(),
+                None => {
+                    return Err(crate::Error::Argument {
+                        name: "camera",
+                        value: c.to_string(),
+                        expected: format!("a camera index below {}", all.len()),
+                    });
+                }
+            },
+        };
+        views.push(view);
+    }
+    Ok(views)
 }

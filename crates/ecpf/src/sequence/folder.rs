@@ -14,7 +14,7 @@ use super::manifest::{
     CameraFiles, CheckedManifest, Manifest, check_relative, must_exist, read_text,
 };
 use crate::error::{Error, Result};
-use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View};
+use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View, pick_views};
 
 /// A sequence folder opened for reading. Implements [`FrameSource`]; frames are read from disk
 /// on demand and nothing is cached.
@@ -277,9 +277,17 @@ impl FrameSource for Sequence {
     }
 
     fn frame(&mut self, number: i64) -> Result<Frame> {
+        let all: Vec<usize> = (0..self.files.len()).collect();
+        self.frame_of_cameras(number, &all)
+    }
+
+    fn frame_of_cameras(&mut self, number: i64, cameras: &[usize]) -> Result<Frame> {
         self.check_number(number)?;
-        let mut views = Vec::with_capacity(self.files.len());
+        let mut views: Vec<Option<View>> = vec![None; self.files.len()];
         for (i, (f, camera)) in self.files.iter().zip(&self.info.cameras).enumerate() {
+            if !cameras.contains(&i) {
+                continue;
+            }
             let path = self.dir.join(f.frames.format(number));
             let image = decode_frame(&read_sized_image(&path, camera, i)?, &path)?;
             let mask = match &f.masks {
@@ -289,8 +297,9 @@ impl FrameSource for Sequence {
                     Some(decode_mask(&read_sized_image(&path, camera, i)?, &path)?)
                 }
             };
-            views.push(View { image, mask });
+            views[i] = Some(View { image, mask });
         }
+        let views = pick_views(views, cameras)?;
         Ok(Frame { number, views })
     }
 

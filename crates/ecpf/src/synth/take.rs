@@ -16,7 +16,7 @@ use super::{
 };
 use crate::error::{Error, Result};
 use crate::gait::{self, Motion, MotionParams, mix_seed};
-use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View};
+use crate::source::{Frame, FrameSource, Joints, SequenceInfo, View, pick_views};
 
 /// Noise streams: frames and background frames use different tags.
 const TAG_FRAME: u64 = 0x66_7261_6d65; // "frame"
@@ -157,6 +157,11 @@ impl FrameSource for SyntheticTake {
     }
 
     fn frame(&mut self, number: i64) -> Result<Frame> {
+        let all: Vec<usize> = (0..self.slots.len()).collect();
+        self.frame_of_cameras(number, &all)
+    }
+
+    fn frame_of_cameras(&mut self, number: i64, cameras: &[usize]) -> Result<Frame> {
         let k = self.index(number)?;
         let state = self.states[k];
         let model = &self.model;
@@ -164,26 +169,30 @@ impl FrameSource for SyntheticTake {
         let noise = &self.noise;
         let masks = self.masks;
         let seed = self.seed;
-        let views: Vec<Result<View>> = self
+        let views: Vec<Result<Option<View>>> = self
             .slots
             .par_iter_mut()
             .enumerate()
             .map(|(c, slot)| {
+                if !cameras.contains(&c) {
+                    return Ok(None);
+                }
                 slot.raster
                     .render_body_into(model, &state, &mut slot.buffers)?;
                 let mut rgb = RgbImage::new(slot.background.width(), slot.background.height());
                 slot.raster
                     .shade_into(&slot.buffers, &slot.background, colors, &mut rgb)?;
                 add_noise(&mut rgb, noise, noise_seed(seed, TAG_FRAME, c, k as u64));
-                Ok(View {
+                Ok(Some(View {
                     image: DynamicImage::ImageRgb8(rgb),
                     mask: masks.then(|| slot.buffers.mask.clone()),
-                })
+                }))
             })
             .collect();
+        let views = views.into_iter().collect::<Result<Vec<_>>>()?;
         Ok(Frame {
             number,
-            views: views.into_iter().collect::<Result<Vec<_>>>()?,
+            views: pick_views(views, cameras)?,
         })
     }
 
