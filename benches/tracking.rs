@@ -218,6 +218,7 @@ fn bench_ecpf_step(c: &mut Criterion) {
 /// tracked by EC-PF on camera 0 and written by the results sink (CSV, BVH, summary, plot).
 fn bench_folder_pass(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("ecpf-bench-pass-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
     let take_dir = dir.join("take");
     let mut take = ecpf::synth::builtin("walk", 1).unwrap().with_masks(false);
     let frames: Vec<i64> = (1..=30).collect();
