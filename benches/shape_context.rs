@@ -12,8 +12,9 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use ecpf_vision::{
-    DEFAULT_REPRESENTATIVE_COUNT, EdgePoint, SampleScratch, ShapeContextParams,
-    ShapeContextScratch, ShapeContexts, cost_matrix_into, sample_edge_points_with, shortlist,
+    DEFAULT_REPRESENTATIVE_COUNT, EdgePoint, PackedShapeContexts, SampleScratch,
+    ShapeContextParams, ShapeContextScratch, ShapeContexts, cost_matrix_into,
+    sample_edge_points_with, shortlist,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -114,8 +115,8 @@ fn bench_shortlist(c: &mut Criterion) {
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let query = contexts(&random_shape(&mut rng, 100));
     let reps: Vec<usize> = (0..DEFAULT_REPRESENTATIVE_COUNT).collect();
-    let all: Vec<ShapeContexts> = (0..5000)
-        .map(|_| contexts(&random_shape(&mut rng, 100)))
+    let all: Vec<PackedShapeContexts> = (0..5000)
+        .map(|_| PackedShapeContexts::pack(&contexts(&random_shape(&mut rng, 100))))
         .collect();
     for count in [100usize, 1000, 5000] {
         let cands = &all[..count];

@@ -5,8 +5,8 @@
 use std::f64::consts::TAU;
 
 use ecpf_vision::{
-    EdgePoint, ShapeContextParams, ShapeContextScratch, ShapeContexts, VisionError,
-    cost_matrix_into, descriptor_distance, sample_edge_points_into, shortlist,
+    EdgePoint, PackedShapeContexts, ShapeContextParams, ShapeContextScratch, ShapeContexts,
+    VisionError, cost_matrix_into, descriptor_distance, sample_edge_points_into, shortlist,
 };
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -572,15 +572,15 @@ fn errors_are_reported_not_panicked() {
 
     let mut sl = vec![(0, 0.0)];
     assert!(matches!(
-        shortlist(&out, &[], &[out.clone()], 1, &mut sl),
+        shortlist(&out, &[], &[PackedShapeContexts::pack(&out)], 1, &mut sl),
         Err(VisionError::Empty { .. })
     ));
     assert!(matches!(
-        shortlist(&out, &[10], &[out.clone()], 1, &mut sl),
+        shortlist(&out, &[10], &[PackedShapeContexts::pack(&out)], 1, &mut sl),
         Err(VisionError::InvalidParameter { .. })
     ));
     assert!(matches!(
-        shortlist(&out, &[0], &[other], 1, &mut sl),
+        shortlist(&out, &[0], &[PackedShapeContexts::pack(&other)], 1, &mut sl),
         Err(VisionError::DimensionMismatch { .. })
     ));
     assert!(sl.is_empty());

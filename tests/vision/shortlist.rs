@@ -5,8 +5,9 @@
 use std::f64::consts::TAU;
 
 use ecpf_vision::{
-    EdgePoint, ShapeContextParams, ShapeContexts, ShapemeCodebook, chi_squared, cost_matrix_into,
-    sample_edge_points_into, select_representatives, shortlist,
+    EdgePoint, PackedShapeContexts, ShapeContextParams, ShapeContexts, ShapemeCodebook,
+    chi_squared, cost_matrix_into, descriptor_distance, sample_edge_points_into,
+    select_representatives, shortlist,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -223,7 +224,7 @@ fn shortlist_ranks_the_perturbed_target_first() {
 
         let n_cand = 60;
         let target_at = (trial * 13) % n_cand;
-        let candidates: Vec<ShapeContexts> = (0..n_cand)
+        let candidates: Vec<PackedShapeContexts> = (0..n_cand)
             .map(|c| {
                 let (s, dx, dy) = (
                     rng.random_range(0.5..2.5),
@@ -235,7 +236,7 @@ fn shortlist_ranks_the_perturbed_target_first() {
                 } else {
                     Curve::random(&mut rng).points(1300, s, dx, dy, 0.02, &mut rng)
                 };
-                sampled_contexts(&pts, &params).1
+                PackedShapeContexts::pack(&sampled_contexts(&pts, &params).1)
             })
             .collect();
 
@@ -246,7 +247,7 @@ fn shortlist_ranks_the_perturbed_target_first() {
         assert!(out.windows(2).all(|w| w[0].1 <= w[1].1));
 
         // Slices of references work too and give the same answer.
-        let refs: Vec<&ShapeContexts> = candidates.iter().collect();
+        let refs: Vec<&PackedShapeContexts> = candidates.iter().collect();
         let mut out2 = Vec::new();
         shortlist(&query, &reps, &refs, 5, &mut out2).unwrap();
         assert_eq!(out, out2);
@@ -268,9 +269,11 @@ fn shapemes_rank_the_perturbed_target_near_the_top_and_are_deterministic() {
         .iter()
         .map(|c| sampled_contexts(&c.points(1300, 1.5, 40.0, -20.0, 0.02, &mut rng), &params).1)
         .collect();
-    let book = ShapemeCodebook::train(&candidates, 32, 9).unwrap();
+    let packed: Vec<PackedShapeContexts> =
+        candidates.iter().map(PackedShapeContexts::pack).collect();
+    let book = ShapemeCodebook::train(&packed, 32, 9).unwrap();
     assert_eq!(book.len(), 32);
-    assert_eq!(ShapemeCodebook::train(&candidates, 32, 9).unwrap(), book);
+    assert_eq!(ShapemeCodebook::train(&packed, 32, 9).unwrap(), book);
     let histograms: Vec<Vec<f32>> = candidates
         .iter()
         .map(|c| {
@@ -301,8 +304,8 @@ fn shapemes_rank_the_perturbed_target_near_the_top_and_are_deterministic() {
     }
     // A prefilter of a tenth of the set keeps every target.
     assert!(ranks.iter().all(|&r| r < n_cand / 10), "ranks {ranks:?}");
-    assert!(ShapemeCodebook::train(&candidates, 0, 9).is_err());
-    assert!(ShapemeCodebook::train(&[ShapeContexts::default()], 4, 9).is_err());
+    assert!(ShapemeCodebook::train(&packed, 0, 9).is_err());
+    assert!(ShapemeCodebook::train(&[PackedShapeContexts::default()], 4, 9).is_err());
     let other = compute(
         &circle(30, 0.0, 0.0, 10.0),
         &ShapeContextParams {
@@ -325,12 +328,13 @@ fn shortlist_is_exact_for_the_query_itself_and_breaks_ties_by_index() {
         &Curve::random(&mut rng).points(800, 1.0, 0.0, 0.0, 0.0, &mut rng),
         &params,
     );
+    let (a_packed, b_packed) = (PackedShapeContexts::pack(&a), PackedShapeContexts::pack(&b));
     let candidates = vec![
-        b.clone(),
-        a.clone(),
-        b.clone(),
-        a.clone(),
-        ShapeContexts::default(),
+        b_packed.clone(),
+        a_packed.clone(),
+        b_packed,
+        a_packed,
+        PackedShapeContexts::default(),
     ];
     let reps: Vec<usize> = (0..12).collect();
     let mut out = Vec::new();
@@ -339,14 +343,15 @@ fn shortlist_is_exact_for_the_query_itself_and_breaks_ties_by_index() {
         out.iter().map(|o| o.0).collect::<Vec<_>>(),
         vec![1, 3, 0, 2, 4]
     );
-    assert_eq!(out[0].1, 0.0);
-    assert_eq!(out[1].1, 0.0);
+    // The query against its own packed copy: off only by the rounding of the packing.
+    assert_eq!(out[0].1, out[1].1);
+    assert!(out[0].1 < 1e-4, "{out:?}");
     assert_eq!(out[2].1, out[3].1);
-    assert!(out[2].1 > 0.0);
+    assert!(out[2].1 > 1e4 * out[0].1, "{out:?}");
     assert_eq!(out[4].1, f64::INFINITY); // an empty candidate ranks last
     shortlist(&a, &reps, &candidates, 0, &mut out).unwrap();
     assert!(out.is_empty());
-    shortlist(&a, &reps, &[] as &[ShapeContexts], 3, &mut out).unwrap();
+    shortlist(&a, &reps, &[] as &[PackedShapeContexts], 3, &mut out).unwrap();
     assert!(out.is_empty());
 }
 
@@ -367,7 +372,8 @@ fn sampling_survives_overflowing_distances() {
 }
 
 /// The shortlist's pruned minimum search is exact: it equals the representative-shape-context
-/// score computed by brute force from the full eq. (11) matrices.
+/// score computed by brute force from the full eq. (11) matrices of the unpacked candidates
+/// (so the pruning bound stays a lower bound although the packed norm sums are rounded).
 #[test]
 fn shortlist_matches_brute_force() {
     let mut rng = ChaCha8Rng::seed_from_u64(99);
@@ -390,19 +396,21 @@ fn shortlist_matches_brute_force() {
         );
         let mut reps = Vec::new();
         select_representatives(&qpts, 12, &mut reps);
-        let candidates: Vec<ShapeContexts> = (0..40)
+        let candidates: Vec<PackedShapeContexts> = (0..40)
             .map(|_| {
                 let pts = Curve::random(&mut rng).points(700, 1.3, 5.0, 9.0, 0.03, &mut rng);
                 let mut s = Vec::new();
                 sample_edge_points_into(&pts, rng.random_range(60..120), &mut s);
-                compute(&s, &params)
+                PackedShapeContexts::pack(&compute(&s, &params))
             })
             .collect();
         // Brute force: m_u(S) = min over S of eq. (11), N_u = mean over S of m_u.
         let mut mins = vec![vec![0.0f64; reps.len()]; candidates.len()];
         let mut cost = Vec::new();
-        for (c, cand) in candidates.iter().enumerate() {
-            cost_matrix_into(&query, cand, &mut cost).unwrap();
+        let mut cand = ShapeContexts::new();
+        for (c, packed) in candidates.iter().enumerate() {
+            packed.unpack_into(&mut cand);
+            cost_matrix_into(&query, &cand, &mut cost).unwrap();
             for (k, &u) in reps.iter().enumerate() {
                 mins[c][k] = cost[u * cand.len()..(u + 1) * cand.len()]
                     .iter()
@@ -429,5 +437,51 @@ fn shortlist_matches_brute_force() {
             assert_eq!(g.0, w.0);
             assert!((g.1 - w.1).abs() <= 1e-9 * w.1.max(1.0), "{g:?} vs {w:?}");
         }
+    }
+}
+
+/// Packing keeps every bin vector to within half a step of its point's scale (the largest
+/// group norm sum over 32 000), and the unpacked copy is consistent: its norms are the norms of
+/// its vectors, and it is at eq. (11) distance ~0 from the original.
+#[test]
+fn packing_rounds_each_bin_by_at_most_half_a_step_and_unpacks_consistently() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let params = ShapeContextParams::default();
+    let (_, original) = sampled_contexts(
+        &Curve::random(&mut rng).points(900, 1.0, 0.0, 0.0, 0.02, &mut rng),
+        &params,
+    );
+    let packed = PackedShapeContexts::pack(&original);
+    assert_eq!(packed.len(), original.len());
+    assert_eq!(packed.bins(), original.bins());
+    assert_eq!(packed.mean_distance_px(), original.mean_distance_px());
+    // Three times smaller than the f32 vectors, norms and group sums.
+    assert!(packed.heap_bytes() * 3 <= (original.data().len() + original.norms().len()) * 4 * 2);
+    let mut unpacked = ShapeContexts::new();
+    packed.unpack_into(&mut unpacked);
+    let bins = original.bins();
+    for i in 0..original.len() {
+        let (a, b) = (
+            original.descriptor(i).unwrap(),
+            unpacked.descriptor(i).unwrap(),
+        );
+        let largest = original
+            .bin_norms(i)
+            .unwrap()
+            .iter()
+            .fold(0.0f32, |m, &v| m.max(v));
+        // A group holds three bins: its norm sum is at most three times the largest norm.
+        let step = 3.0 * largest * 1.001 / 32_000.0;
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() <= 0.5 * step + 1e-6, "point {i}: {x} vs {y}");
+        }
+        for (k, nrm) in unpacked.bin_norms(i).unwrap().iter().enumerate() {
+            assert_eq!(
+                *nrm,
+                (b[2 * k] * b[2 * k] + b[2 * k + 1] * b[2 * k + 1]).sqrt()
+            );
+        }
+        let d = descriptor_distance(&original, i, &unpacked, i).unwrap();
+        assert!(d < 1e-5 * bins as f64, "point {i}: distance {d}");
     }
 }

@@ -21,8 +21,8 @@ use crate::error::{Result, VisionError};
 use crate::exemplar::set::ExemplarSet;
 use crate::points::EdgePoint;
 use crate::shape_context::{
-    SampleScratch, ShapeContextParams, ShapeContextScratch, ShapeContexts, cost_matrix_into,
-    sample_edge_points_with, select_representatives, shortlist,
+    PackedShapeContexts, SampleScratch, ShapeContextParams, ShapeContextScratch, ShapeContexts,
+    cost_matrix_into, sample_edge_points_with, select_representatives, shortlist,
 };
 use crate::shapeme::{ShapemeCodebook, chi_squared};
 use crate::tps::ThinPlateSpline;
@@ -367,7 +367,7 @@ pub struct ExemplarMatch {
 /// Matches frames against an exemplar set. Keeps its buffers between frames.
 #[derive(Debug, Clone)]
 pub struct ExemplarMatcher {
-    /// Shared, not copied: a set of thousands of exemplars holds hundreds of MB of shape
+    /// Shared, not copied: a set of thousands of exemplars holds over a hundred MB of shape
     /// contexts, and several matchers (one per run of `ecpf compare`) may use one set.
     set: Arc<ExemplarSet>,
     params: MatchParams,
@@ -407,8 +407,10 @@ impl ExemplarMatcher {
             let codebook = ShapemeCodebook::train(set.contexts(), params.shapemes, SHAPEME_SEED)?;
             let mut histograms = Vec::with_capacity(set.len() * codebook.len());
             let mut h = Vec::new();
+            let mut unpacked = ShapeContexts::new();
             for contexts in set.contexts() {
-                codebook.histogram_into(contexts, &mut h)?;
+                contexts.unpack_into(&mut unpacked);
+                codebook.histogram_into(&unpacked, &mut h)?;
                 histograms.extend_from_slice(&h);
             }
             Some(ShapemeIndex {
@@ -498,7 +500,7 @@ impl ExemplarMatcher {
         );
         match self.prefiltered(frame)? {
             Some(kept) => {
-                let subset: Vec<&ShapeContexts> =
+                let subset: Vec<&PackedShapeContexts> =
                     kept.iter().map(|&e| &self.set.contexts()[e]).collect();
                 shortlist(
                     &frame.contexts,
@@ -553,6 +555,8 @@ impl ExemplarMatcher {
 /// Buffers of one full match.
 #[derive(Debug, Clone, Default)]
 struct MatchScratch {
+    /// The exemplar's shape contexts, unpacked.
+    exemplar: ShapeContexts,
     solver: AssignmentSolver,
     cost: Vec<f64>,
     matching: Matching,
@@ -569,9 +573,9 @@ fn match_exemplar(
     scratch: &mut MatchScratch,
 ) -> Result<Option<ExemplarMatch>> {
     let n = frame.points.len();
-    let exemplar_sc = &set.contexts()[index];
-    let m = exemplar_sc.len();
-    cost_matrix_into(&frame.contexts, exemplar_sc, &mut scratch.cost)?;
+    set.contexts()[index].unpack_into(&mut scratch.exemplar);
+    let m = scratch.exemplar.len();
+    cost_matrix_into(&frame.contexts, &scratch.exemplar, &mut scratch.cost)?;
     // Normalise eq. (11) by the number of other points in a histogram, so costs do not grow
     // with the sample count.
     let scale = 1.0 / (n.max(m).saturating_sub(1).max(1)) as f64;

@@ -13,7 +13,9 @@
 //! Deterministic: the same descriptors and settings give the same codebook, with or without
 //! rayon (every descriptor is assigned independently; sums run in index order).
 
-use crate::shape_context::{ShapeContexts, descriptor_cost};
+use crate::shape_context::{
+    PackedShapeContexts, ShapeContexts, bin_layout_mismatch, descriptor_cost,
+};
 use crate::{Result, VisionError};
 
 #[cfg(feature = "rayon")]
@@ -46,7 +48,7 @@ impl ShapemeCodebook {
     /// * [`VisionError::InvalidParameter`] if `k` is 0;
     /// * [`VisionError::Empty`] if `sets` hold no descriptor;
     /// * [`VisionError::DimensionMismatch`] if the sets use different bin layouts.
-    pub fn train(sets: &[ShapeContexts], k: usize, seed: u64) -> Result<Self> {
+    pub fn train(sets: &[PackedShapeContexts], k: usize, seed: u64) -> Result<Self> {
         if k == 0 {
             return Err(VisionError::InvalidParameter {
                 name: "shapemes",
@@ -59,20 +61,35 @@ impl ShapemeCodebook {
                 what: "descriptors to learn shapemes from",
             });
         };
-        for s in sets {
-            first.check_compatible(s, "exemplar shape context bins")?;
+        if let Some(s) = sets.iter().find(|s| {
+            !s.is_empty()
+                && (s.radial_bins() != first.radial_bins()
+                    || s.angular_bins() != first.angular_bins())
+        }) {
+            return Err(bin_layout_mismatch(
+                "exemplar shape context bins",
+                (first.radial_bins(), first.angular_bins()),
+                (s.radial_bins(), s.angular_bins()),
+            ));
         }
         let bins = first.bins();
         let total: usize = sets.iter().map(|s| s.len()).sum();
         let stride = total.div_ceil(MAX_TRAINING_DESCRIPTORS).max(1);
         // The training descriptors: (vectors, norms) of every `stride`-th one.
-        let mut data = Vec::new();
-        let mut norms = Vec::new();
+        let taken = total.div_ceil(stride);
+        let mut data = Vec::with_capacity(taken * 2 * bins);
+        let mut norms = Vec::with_capacity(taken * bins);
         let mut flat = 0usize;
+        let mut unpacked = ShapeContexts::new();
         for s in sets {
-            for i in 0..s.len() {
+            if flat.div_ceil(stride) * stride >= flat + s.len() {
+                flat += s.len();
+                continue; // no descriptor of this set is taken
+            }
+            s.unpack_into(&mut unpacked);
+            for i in 0..unpacked.len() {
                 if flat.is_multiple_of(stride)
-                    && let (Some(d), Some(n)) = (s.descriptor(i), s.bin_norms(i))
+                    && let (Some(d), Some(n)) = (unpacked.descriptor(i), unpacked.bin_norms(i))
                 {
                     data.extend_from_slice(d);
                     norms.extend_from_slice(n);

@@ -5,7 +5,9 @@ use ecpf_core::{BodyState, JOINT_COUNT, Pt2, Real, STATE_DIM};
 
 use crate::error::{Result, VisionError};
 use crate::points::EdgePoint;
-use crate::shape_context::{ShapeContextParams, ShapeContextScratch, ShapeContexts};
+use crate::shape_context::{
+    PackedShapeContexts, ShapeContextParams, ShapeContextScratch, ShapeContexts,
+};
 
 /// First bytes of an exemplar file.
 pub const EXEMPLAR_MAGIC: &[u8; 8] = b"ECPFEXM\0";
@@ -97,7 +99,7 @@ impl Exemplar {
 pub struct ExemplarSet {
     params: ShapeContextParams,
     exemplars: Vec<Exemplar>,
-    contexts: Vec<ShapeContexts>,
+    contexts: Vec<PackedShapeContexts>,
 }
 
 impl ExemplarSet {
@@ -106,15 +108,15 @@ impl ExemplarSet {
         params.validate()?;
         let mut scratch = ShapeContextScratch::default();
         let mut contexts = Vec::with_capacity(exemplars.len());
+        let mut sc = ShapeContexts::new();
         for e in &exemplars {
             if e.points.is_empty() {
                 return Err(VisionError::Empty {
                     what: "exemplar points",
                 });
             }
-            let mut sc = ShapeContexts::new();
             ShapeContexts::compute_into(&e.points, &params, &mut scratch, &mut sc)?;
-            contexts.push(sc);
+            contexts.push(PackedShapeContexts::pack(&sc));
         }
         Ok(Self {
             params,
@@ -133,8 +135,8 @@ impl ExemplarSet {
         &self.exemplars
     }
 
-    /// The shape contexts, one per exemplar, in order.
-    pub fn contexts(&self) -> &[ShapeContexts] {
+    /// The shape contexts, one per exemplar, in order, packed (a set holds thousands).
+    pub fn contexts(&self) -> &[PackedShapeContexts] {
         &self.contexts
     }
 

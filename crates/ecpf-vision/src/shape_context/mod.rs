@@ -26,15 +26,18 @@
 //! - `params.rs`: [`ShapeContextParams`], the bin geometry;
 //! - `sampling.rs`: step 1, [`sample_edge_points_with`] and [`select_representatives_with`];
 //! - `distance.rs`: step 3, eq. (11) ([`descriptor_distance`], [`cost_matrix_into`]);
-//! - `pruning.rs`: step 4, [`shortlist`].
+//! - `pruning.rs`: step 4, [`shortlist`];
+//! - `packed.rs`: [`PackedShapeContexts`], the compact form many candidates are stored in.
 
 mod distance;
+mod packed;
 mod params;
 mod pruning;
 mod sampling;
 
 pub(crate) use distance::descriptor_cost;
 pub use distance::{cost_matrix_into, descriptor_distance};
+pub use packed::PackedShapeContexts;
 pub use params::{MAX_SHAPE_CONTEXT_BINS, ShapeContextParams};
 pub use pruning::{DEFAULT_REPRESENTATIVE_COUNT, shortlist};
 pub use sampling::{
@@ -168,8 +171,8 @@ fn fold_tangent(tx: f32, ty: f32) -> (f32, f32) {
 ///
 /// ```
 /// use ecpf_vision::{
-///     cost_matrix_into, sample_edge_points_into, shortlist, EdgePoint, ShapeContextParams,
-///     ShapeContextScratch, ShapeContexts,
+///     cost_matrix_into, sample_edge_points_into, shortlist, EdgePoint, PackedShapeContexts,
+///     ShapeContextParams, ShapeContextScratch, ShapeContexts,
 /// };
 ///
 /// // A dense circle of edge pixels (radius 40 px) with its tangents.
@@ -200,11 +203,17 @@ fn fold_tangent(tx: f32, ty: f32) -> (f32, f32) {
 /// assert_eq!(cost.len(), 100 * 100);
 /// assert_eq!(cost[0], 0.0); // a descriptor is at distance 0 from itself
 ///
-/// // Rank exemplars with 4 representative descriptors of the query.
-/// let exemplars = vec![ShapeContexts::default(), contexts.clone()];
+/// // Rank exemplars (stored packed) with 4 representative descriptors of the query: the
+/// // circle itself ranks before a sparser circle.
+/// let mut sparse = ShapeContexts::default();
+/// ShapeContexts::compute_into(&sampled[..50], &params, &mut scratch, &mut sparse)?;
+/// let exemplars = vec![
+///     PackedShapeContexts::pack(&sparse),
+///     PackedShapeContexts::pack(&contexts),
+/// ];
 /// let mut best = Vec::new();
 /// shortlist(&contexts, &[0, 1, 2, 3], &exemplars, 1, &mut best)?;
-/// assert_eq!(best, vec![(1, 0.0)]);
+/// assert_eq!(best[0].0, 1);
 /// # Ok::<(), ecpf_vision::VisionError>(())
 /// ```
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -477,19 +486,26 @@ impl ShapeContexts {
             return Ok(());
         }
         if self.radial_bins != other.radial_bins || self.angular_bins != other.angular_bins {
-            return Err(VisionError::DimensionMismatch {
+            return Err(bin_layout_mismatch(
                 what,
-                expected: format!(
-                    "{} radial × {} angular bins",
-                    self.radial_bins, self.angular_bins
-                ),
-                got: format!(
-                    "{} radial × {} angular bins",
-                    other.radial_bins, other.angular_bins
-                ),
-            });
+                (self.radial_bins, self.angular_bins),
+                (other.radial_bins, other.angular_bins),
+            ));
         }
         Ok(())
+    }
+}
+
+/// The error of two bin layouts, `(radial, angular)` bins, that differ.
+pub(crate) fn bin_layout_mismatch(
+    what: &'static str,
+    expected: (usize, usize),
+    got: (usize, usize),
+) -> VisionError {
+    VisionError::DimensionMismatch {
+        what,
+        expected: format!("{} radial × {} angular bins", expected.0, expected.1),
+        got: format!("{} radial × {} angular bins", got.0, got.1),
     }
 }
 

@@ -4,8 +4,9 @@
 
 use std::borrow::Borrow;
 
-use super::ShapeContexts;
 use super::distance::descriptor_cost;
+use super::packed::dequantize;
+use super::{PackedShapeContexts, ShapeContexts, bin_layout_mismatch};
 use crate::{Result, VisionError};
 
 #[cfg(feature = "rayon")]
@@ -20,9 +21,17 @@ pub const DEFAULT_REPRESENTATIVE_COUNT: usize = 16;
 /// inequality `Σ_k ‖v_k‖² / w_k ≥ ‖Σ_k v_k‖² / Σ_k w_k`, applied to the eq. (11) terms of a
 /// group with `v_k = a_k − b_k`, `w_k = ‖a_k‖ + ‖b_k‖` (vector form), and to the smaller terms
 /// `(‖a_k‖ − ‖b_k‖)² / w_k` (reverse triangle inequality; scalar form).
+///
+/// `ag` is the query's (exact), `bg` a packed candidate's (unpacked to `f32`) with its
+/// `scale`: its norm sums were rounded to a multiple of `scale`, so they are known only to
+/// `± scale / 2`, and the bound takes the least `|X_g − Y_g|` and the largest `X_g + Y_g` that
+/// interval allows.
+///
+/// [`descriptor_cost`]: super::distance::descriptor_cost
 #[inline]
-pub(super) fn group_lower_bound(ag: &[f32], bg: &[f32]) -> f32 {
+pub(super) fn group_lower_bound(ag: &[f32], bg: &[f32], scale: f32) -> f32 {
     let g = ag.len() / 3;
+    let half_step = 0.5 * scale;
     let (ax, rest) = ag.split_at(g);
     let (avx, avy) = rest.split_at(g);
     let (bx, rest) = bg.split_at(g);
@@ -37,11 +46,12 @@ pub(super) fn group_lower_bound(ag: &[f32], bg: &[f32]) -> f32 {
         .zip(bvy.chunks_exact(GROUP_LANES));
     for (((((x, vx), vy), y), wx), wy) in chunks {
         for l in 0..GROUP_LANES {
-            let d = x[l] - y[l];
+            let d = (x[l] - y[l]).abs() - half_step;
+            let d = if d > 0.0 { d } else { 0.0 };
             let (ex, ey) = (vx[l] - wx[l], vy[l] - wy[l]);
             let (n1, n2) = (d * d, ex * ex + ey * ey);
             let num = if n1 > n2 { n1 } else { n2 };
-            acc[l] += num / (x[l] + y[l] + f32::MIN_POSITIVE);
+            acc[l] += num / (x[l] + y[l] + half_step + f32::MIN_POSITIVE);
         }
     }
     let mut s = 0.0f32;
@@ -64,34 +74,93 @@ struct Representative<'a> {
     groups: &'a [f32],
 }
 
+/// Buffers of [`shortlist`]'s search of one candidate: the candidate unpacked to `f32` for
+/// all representatives (the stored group sums at once; each descriptor's vectors and norms,
+/// as [`PackedShapeContexts::unpack_into`] gives them, when eq. 11 first needs them) and the
+/// bounds of its descriptors.
+#[derive(Default)]
+struct PruneScratch {
+    vectors: Vec<f32>,
+    norms: Vec<f32>,
+    /// Whether descriptor `j` is in `vectors` and `norms` yet.
+    unpacked: Vec<bool>,
+    groups: Vec<f32>,
+    bounds: Vec<f32>,
+}
+
+impl PruneScratch {
+    fn unpack(&mut self, cand: &PackedShapeContexts) {
+        let bins = cand.bins;
+        self.vectors.resize(cand.n * 2 * bins, 0.0);
+        self.norms.resize(cand.n * bins, 0.0);
+        self.unpacked.clear();
+        self.unpacked.resize(cand.n, false);
+        let groups = 3 * cand.padded_groups();
+        self.groups.resize(cand.n * groups, 0.0);
+        if groups > 0 {
+            for ((out, packed), &scale) in self
+                .groups
+                .chunks_exact_mut(groups)
+                .zip(cand.group_sums.chunks_exact(groups))
+                .zip(&cand.scales)
+            {
+                for (o, &q) in out.iter_mut().zip(packed) {
+                    *o = f32::from(q) * scale;
+                }
+            }
+        }
+    }
+}
+
 /// Minimum of eq. (11) between one query descriptor and all descriptors of `cand`
 /// (`+∞` if `cand` is empty), exactly, pruning with [`group_lower_bound`]: the bound of every
 /// candidate descriptor is computed first (about a third of the cost of eq. 11), the
 /// descriptor with the smallest bound is evaluated first, and the others only where their
-/// bound is below the best distance found so far. `bounds` is scratch.
-fn min_cost_to(q: &Representative<'_>, cand: &ShapeContexts, bounds: &mut Vec<f32>) -> f32 {
+/// bound is below the best distance found so far. `scratch` holds `cand` unpacked
+/// ([`PruneScratch::unpack`]), so the distance is the one to
+/// [`PackedShapeContexts::unpack_into`]'s copy. (Converting the packed values inside eq. 11
+/// itself measured no faster than unpacking each descriptor once.)
+fn min_cost_to(
+    q: &Representative<'_>,
+    cand: &PackedShapeContexts,
+    scratch: &mut PruneScratch,
+) -> f32 {
     let (m, bins) = (cand.n, cand.bins);
     let mut best = f32::INFINITY;
     if m == 0 || bins == 0 {
         return best;
     }
     let groups = 3 * cand.padded_groups();
+    let PruneScratch {
+        vectors,
+        norms,
+        unpacked,
+        groups: group_sums,
+        bounds,
+    } = scratch;
     bounds.clear();
     let mut first = 0;
-    for (j, cg) in cand.group_norms.chunks_exact(groups).enumerate() {
-        let lb = group_lower_bound(q.groups, cg) * LOWER_BOUND_SLACK;
+    for (j, (cg, &scale)) in group_sums
+        .chunks_exact(groups)
+        .zip(&cand.scales)
+        .enumerate()
+    {
+        let lb = group_lower_bound(q.groups, cg, scale) * LOWER_BOUND_SLACK;
         if lb < bounds.get(first).copied().unwrap_or(f32::INFINITY) {
             first = j;
         }
         bounds.push(lb);
     }
-    let exact = |j: usize| {
-        descriptor_cost(
-            q.data,
-            q.norms,
-            &cand.data[j * 2 * bins..(j + 1) * 2 * bins],
-            &cand.norms[j * bins..(j + 1) * bins],
-        )
+    let mut exact = |j: usize| {
+        let (v, nrm) = (
+            &mut vectors[j * 2 * bins..(j + 1) * 2 * bins],
+            &mut norms[j * bins..(j + 1) * bins],
+        );
+        if !unpacked[j] {
+            dequantize(cand.descriptor(j), cand.scales[j], v, nrm);
+            unpacked[j] = true;
+        }
+        descriptor_cost(q.data, q.norms, v, nrm)
     };
     best = exact(first);
     for (j, &lb) in bounds.iter().enumerate() {
@@ -153,7 +222,7 @@ pub fn shortlist<C>(
     out: &mut Vec<(usize, f64)>,
 ) -> Result<()>
 where
-    C: Borrow<ShapeContexts> + Sync,
+    C: Borrow<PackedShapeContexts> + Sync,
 {
     out.clear();
     if representatives.is_empty() {
@@ -169,7 +238,14 @@ where
         });
     }
     for c in candidates {
-        query.check_compatible(c.borrow(), "candidate shape context bins")?;
+        let c = c.borrow();
+        if !c.compatible_with(query) {
+            return Err(bin_layout_mismatch(
+                "candidate shape context bins",
+                (query.radial_bins, query.angular_bins),
+                (c.radial_bins, c.angular_bins),
+            ));
+        }
     }
     let r = representatives.len();
     let bins = query.bins;
@@ -184,21 +260,24 @@ where
 
     // mins[c * r + u] = m_u(candidate c).
     let mut mins = vec![0.0f32; candidates.len() * r];
-    let fill = |bounds: &mut Vec<f32>, c: &C, row: &mut [f32]| {
+    let fill = |scratch: &mut PruneScratch, c: &C, row: &mut [f32]| {
         let c = c.borrow();
+        scratch.unpack(c);
         for (m, q) in row.iter_mut().zip(&reps) {
-            *m = min_cost_to(q, c, bounds);
+            *m = min_cost_to(q, c, scratch);
         }
     };
     #[cfg(feature = "rayon")]
     mins.par_chunks_mut(r)
         .zip(candidates.par_iter())
-        .for_each_init(Vec::new, |bounds, (row, c)| fill(bounds, c, row));
+        .for_each_init(PruneScratch::default, |scratch, (row, c)| {
+            fill(scratch, c, row)
+        });
     #[cfg(not(feature = "rayon"))]
     {
-        let mut bounds = Vec::new();
+        let mut scratch = PruneScratch::default();
         for (row, c) in mins.chunks_mut(r).zip(candidates) {
-            fill(&mut bounds, c, row);
+            fill(&mut scratch, c, row);
         }
     }
 

@@ -1,6 +1,8 @@
 //! A synthetic take ([`SyntheticTake`]): a trajectory, the subject's body and clothing, the rig of
 //! four cameras placed round it, and frames rendered on demand with ground truth.
 
+use std::sync::OnceLock;
+
 use ecpf_core::{BodyModel, BodyShape, BodyState, Camera, Intrinsics, Pt3, Real, SEGMENT_COUNT};
 use ecpf_vision::{DEFAULT_SEGMENT_COLORS, Rasterizer, RenderBuffers};
 use image::{DynamicImage, RgbImage};
@@ -32,14 +34,27 @@ pub(super) struct CameraSlot {
     buffers: RenderBuffers,
 }
 
+impl CameraSlot {
+    fn new(scene: &Scene, camera: &Camera) -> Self {
+        Self {
+            background: scene.render(camera),
+            buffers: RenderBuffers::new(camera.width_px(), camera.height_px()),
+            raster: Rasterizer::new(camera.clone()),
+        }
+    }
+}
+
 /// A synthetic take that renders its frames on request. It holds only the trajectory, the
-/// static background of each camera and the rasterisers, so long takes never sit in memory.
+/// room, and the static background and rasteriser of each camera asked for so far (about
+/// 6 MB a camera at 644 × 484, made on first use), so long takes never sit in memory and a
+/// run that tracks one of four cameras sets up only that one.
 #[derive(Debug, Clone)]
 pub struct SyntheticTake {
     info: SequenceInfo,
     model: BodyModel,
     states: Vec<BodyState>,
-    slots: Vec<CameraSlot>,
+    scene: Scene,
+    slots: Vec<OnceLock<CameraSlot>>,
     colors: [[u8; 3]; SEGMENT_COUNT],
     seed: u64,
     masks: bool,
@@ -79,7 +94,13 @@ impl SyntheticTake {
 
     /// The noise-free background of camera `camera`.
     pub fn background_image(&self, camera: usize) -> Option<&RgbImage> {
-        self.slots.get(camera).map(|s| &s.background)
+        self.slot(camera).map(|s| &s.background)
+    }
+
+    /// Camera `camera`'s slot, made on first use.
+    fn slot(&self, camera: usize) -> Option<&CameraSlot> {
+        let cell = self.slots.get(camera)?;
+        Some(cell.get_or_init(|| CameraSlot::new(&self.scene, &self.info.cameras[camera])))
     }
 
     /// The clothing colour of each segment (indexed by [`ecpf_core::Segment::index`]).
@@ -118,14 +139,7 @@ impl SyntheticTake {
         scene: &Scene,
         seed: u64,
     ) -> Result<Self> {
-        let slots: Vec<CameraSlot> = cameras
-            .iter()
-            .map(|camera| CameraSlot {
-                background: scene.render(camera),
-                buffers: RenderBuffers::new(camera.width_px(), camera.height_px()),
-                raster: Rasterizer::new(camera.clone()),
-            })
-            .collect();
+        let slots = cameras.iter().map(|_| OnceLock::new()).collect();
         let info = SequenceInfo {
             name: name.to_string(),
             fps,
@@ -142,6 +156,7 @@ impl SyntheticTake {
             info,
             model,
             states,
+            scene: scene.clone(),
             slots,
             colors: clothing_colors(seed),
             seed,
@@ -169,14 +184,17 @@ impl FrameSource for SyntheticTake {
         let noise = &self.noise;
         let masks = self.masks;
         let seed = self.seed;
+        for &c in cameras {
+            self.slot(c);
+        }
         let views: Vec<Result<Option<View>>> = self
             .slots
             .par_iter_mut()
             .enumerate()
             .map(|(c, slot)| {
-                if !cameras.contains(&c) {
+                let Some(slot) = slot.get_mut().filter(|_| cameras.contains(&c)) else {
                     return Ok(None);
-                }
+                };
                 slot.raster
                     .render_body_into(model, &state, &mut slot.buffers)?;
                 let mut rgb = RgbImage::new(slot.background.width(), slot.background.height());
@@ -197,7 +215,7 @@ impl FrameSource for SyntheticTake {
     }
 
     fn background(&mut self, camera: usize, index: usize) -> Result<DynamicImage> {
-        let slot = self.slots.get(camera).ok_or_else(|| Error::Argument {
+        let slot = self.slot(camera).ok_or_else(|| Error::Argument {
             name: "camera",
             value: camera.to_string(),
             expected: format!("a camera index below {}", self.slots.len()),

@@ -1,0 +1,239 @@
+//! Shape contexts in the compact form an exemplar set keeps them in ([`PackedShapeContexts`]):
+//! 16-bit fixed point with one scale per point, a third of the bytes of [`ShapeContexts`].
+
+use super::{ShapeContexts, pruning::GROUP_LANES};
+
+/// Largest magnitude a packed value is scaled to. Below `i16::MAX` by more than the rounding
+/// of the three or four bins a group sums, so integer group sums of rounded bins never overflow.
+const PACKED_MAX: f32 = 32_000.0;
+
+/// The shape contexts of one point set in 16-bit fixed point, for storing many (an exemplar
+/// set of 3 600 exemplars of 100 points with the default 60 bins: 375 MB as
+/// [`ShapeContexts`], 130 MB packed).
+///
+/// Per point `i` there is one scale `s_i` (dimensionless, the descriptor's unit); bin vector
+/// components are stored as integers `q` standing for `s_i · q`, and the bin norms are not
+/// stored but recomputed from those vectors. The per-(ring, angular group) sums that
+/// [`shortlist`]'s pruning bound needs are stored too: vector sums as the exact integer sums of
+/// the stored components, norm sums rounded to the nearest multiple of `s_i` (the bound
+/// widens itself by that half step, so it stays a true lower bound). `s_i` is chosen so that
+/// the point's largest norm sum maps to 32 000: the rounding error of a component is at most
+/// `1/64 000` of the point's largest group norm sum.
+///
+/// [`PackedShapeContexts::unpack_into`] gives back a [`ShapeContexts`] whose values are exactly
+/// those the packed form stands for, and [`shortlist`] scores a packed candidate exactly as it
+/// would score that unpacked copy.
+///
+/// [`shortlist`]: super::shortlist
+///
+/// # Example
+///
+/// ```
+/// use ecpf_vision::{EdgePoint, PackedShapeContexts, ShapeContextParams, ShapeContextScratch, ShapeContexts};
+///
+/// let points: Vec<EdgePoint> = (0..50)
+///     .map(|i| {
+///         let t = i as f32 / 50.0 * std::f32::consts::TAU;
+///         EdgePoint { x_px: 40.0 * t.cos(), y_px: 60.0 * t.sin(), tangent_x: -t.sin(), tangent_y: t.cos() }
+///     })
+///     .collect();
+/// let mut contexts = ShapeContexts::new();
+/// let params = ShapeContextParams::default();
+/// ShapeContexts::compute_into(&points, &params, &mut ShapeContextScratch::default(), &mut contexts)?;
+///
+/// let packed = PackedShapeContexts::pack(&contexts);
+/// assert_eq!(packed.len(), 50);
+/// // Smaller than the f32 bin vectors alone (which come with norms and group sums).
+/// assert!(packed.heap_bytes() < contexts.data().len() * 4);
+///
+/// let mut unpacked = ShapeContexts::new();
+/// packed.unpack_into(&mut unpacked);
+/// for (a, b) in contexts.data().iter().zip(unpacked.data()) {
+///     assert!((a - b).abs() < 1e-3);
+/// }
+/// # Ok::<(), ecpf_vision::VisionError>(())
+/// ```
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PackedShapeContexts {
+    pub(super) n: usize,
+    pub(super) radial_bins: usize,
+    pub(super) angular_bins: usize,
+    pub(super) bins: usize,
+    pub(super) angular_groups: usize,
+    /// Per point, the value of one integer step.
+    pub(super) scales: Vec<f32>,
+    /// `n × bins × 2` components, as [`ShapeContexts::data`].
+    pub(super) data: Vec<i16>,
+    /// Per point, planar `[norm sums | x sums | y sums]` of `padded_groups()` entries each.
+    pub(super) group_sums: Vec<i16>,
+    pub(super) mean_distance_px: f32,
+}
+
+impl PackedShapeContexts {
+    /// Packs `contexts` (see the type's notes for the rounding).
+    pub fn pack(contexts: &ShapeContexts) -> Self {
+        let (n, bins) = (contexts.n, contexts.bins);
+        let mut out = Self {
+            n,
+            radial_bins: contexts.radial_bins,
+            angular_bins: contexts.angular_bins,
+            bins,
+            angular_groups: contexts.angular_groups,
+            scales: Vec::with_capacity(n),
+            data: Vec::with_capacity(n * bins * 2),
+            group_sums: Vec::new(),
+            mean_distance_px: contexts.mean_distance_px,
+        };
+        let groups = out.padded_groups();
+        out.group_sums.reserve(n * groups * 3);
+        let mut vectors = vec![0.0f32; 2 * bins];
+        let mut norms = vec![0.0f32; bins];
+        let mut norm_sums = vec![0.0f32; groups];
+        for i in 0..n {
+            let row = &contexts.data[i * 2 * bins..(i + 1) * 2 * bins];
+            let largest = contexts
+                .group_norms_of(i)
+                .iter()
+                .take(groups)
+                .fold(0.0f32, |m, &v| m.max(v));
+            // A little headroom: the sums of the rounded bins' norms may exceed the originals'.
+            let scale = if largest > 0.0 && largest.is_finite() {
+                largest * (1.0 + 1e-3) / PACKED_MAX
+            } else {
+                0.0
+            };
+            out.scales.push(scale);
+            let start = out.data.len();
+            out.data.extend(row.iter().map(|&v| quantize(v, scale)));
+            dequantize(&out.data[start..], scale, &mut vectors, &mut norms);
+            // Group sums of exactly the values stored: norm sums of the dequantized bins, and
+            // integer vector sums.
+            norm_sums.fill(0.0);
+            let mut x_sums = vec![0i32; groups];
+            let mut y_sums = vec![0i32; groups];
+            for (k, &nrm) in norms.iter().enumerate() {
+                let g = out.group_of(k);
+                norm_sums[g] += nrm;
+                x_sums[g] += i32::from(out.data[start + 2 * k]);
+                y_sums[g] += i32::from(out.data[start + 2 * k + 1]);
+            }
+            out.group_sums
+                .extend(norm_sums.iter().map(|&v| quantize(v, scale)));
+            out.group_sums.extend(x_sums.iter().map(|&v| saturate(v)));
+            out.group_sums.extend(y_sums.iter().map(|&v| saturate(v)));
+        }
+        out
+    }
+
+    /// The shape contexts this packed form stands for, into `out` (its buffers are reused).
+    pub fn unpack_into(&self, out: &mut ShapeContexts) {
+        out.clear();
+        out.n = self.n;
+        out.radial_bins = self.radial_bins;
+        out.angular_bins = self.angular_bins;
+        out.bins = self.bins;
+        out.angular_groups = self.angular_groups;
+        out.mean_distance_px = self.mean_distance_px;
+        out.data.resize(self.n * self.bins * 2, 0.0);
+        out.norms.resize(self.n * self.bins, 0.0);
+        out.group_norms
+            .resize(self.n * self.padded_groups() * 3, 0.0);
+        for i in 0..self.n {
+            let (d, nrm) = (
+                &mut out.data[i * 2 * self.bins..(i + 1) * 2 * self.bins],
+                &mut out.norms[i * self.bins..(i + 1) * self.bins],
+            );
+            dequantize(self.descriptor(i), self.scales[i], d, nrm);
+        }
+        out.fill_group_norms();
+    }
+
+    /// Number of points (descriptors).
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True when there are no descriptors.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Number of bins per descriptor, `radial_bins × angular_bins`.
+    pub fn bins(&self) -> usize {
+        self.bins
+    }
+
+    /// Number of radial bins the descriptors were computed with.
+    pub fn radial_bins(&self) -> usize {
+        self.radial_bins
+    }
+
+    /// Number of angular bins the descriptors were computed with.
+    pub fn angular_bins(&self) -> usize {
+        self.angular_bins
+    }
+
+    /// See [`ShapeContexts::mean_distance_px`].
+    pub fn mean_distance_px(&self) -> f32 {
+        self.mean_distance_px
+    }
+
+    /// Bytes held on the heap (the buffers' lengths, not their capacities).
+    pub fn heap_bytes(&self) -> usize {
+        self.scales.len() * 4 + (self.data.len() + self.group_sums.len()) * 2
+    }
+
+    /// Descriptor `i`'s `bins × 2` stored components (`i < len()`).
+    pub(super) fn descriptor(&self, i: usize) -> &[i16] {
+        &self.data[i * 2 * self.bins..(i + 1) * 2 * self.bins]
+    }
+
+    /// Number of pruning groups, padded to a multiple of [`GROUP_LANES`] (as
+    /// [`ShapeContexts`]).
+    pub(super) fn padded_groups(&self) -> usize {
+        (self.radial_bins * self.angular_groups).div_ceil(GROUP_LANES) * GROUP_LANES
+    }
+
+    /// The pruning group of bin `k`.
+    fn group_of(&self, k: usize) -> usize {
+        let (na, ng) = (self.angular_bins, self.angular_groups);
+        let (r, a) = (k / na, k % na);
+        r * ng + a * ng / na.max(1)
+    }
+
+    /// Whether `self` and a query use the same bin layout (an empty side is compatible with
+    /// anything).
+    pub(super) fn compatible_with(&self, query: &ShapeContexts) -> bool {
+        self.n == 0
+            || query.n == 0
+            || (self.radial_bins == query.radial_bins && self.angular_bins == query.angular_bins)
+    }
+}
+
+/// Rounds `v / scale` to the nearest integer, saturating at the `i16` range (0 for a zero
+/// scale).
+#[inline]
+fn quantize(v: f32, scale: f32) -> i16 {
+    if scale > 0.0 {
+        saturate((v / scale).round() as i32)
+    } else {
+        0
+    }
+}
+
+#[inline]
+fn saturate(v: i32) -> i16 {
+    v.clamp(i32::from(i16::MIN), i32::from(i16::MAX)) as i16
+}
+
+/// The bin vectors (`scale · q`) and bin norms that packed components `q` stand for. The norms
+/// are computed as [`ShapeContexts::compute_into`] computes them.
+#[inline]
+pub(super) fn dequantize(q: &[i16], scale: f32, vectors: &mut [f32], norms: &mut [f32]) {
+    for (v, &q) in vectors.iter_mut().zip(q) {
+        *v = f32::from(q) * scale;
+    }
+    for (nrm, v) in norms.iter_mut().zip(vectors.chunks_exact(2)) {
+        *nrm = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    }
+}
