@@ -539,133 +539,240 @@ fn track_frames(
             &options.silhouettes,
         )?)
     };
-    let mut grays: Vec<GrayImage> = Vec::new();
-    let mut masks: Vec<GrayImage> = Vec::new();
-    for &number in frames {
-        if options.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+    let want_truth = info.has_ground_truth || options.oracle.is_some();
+    let stop = options.stop;
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::Relaxed));
+    let run = RunContext {
+        info: &info,
+        cameras,
+        eval_cameras: &eval_cameras,
+        options,
+    };
+    std::thread::scope(|scope| -> Result<()> {
+        // The reader thread decodes (or renders) the next frames and makes their silhouettes
+        // while the tracker works on this one; it stops at an error (which it hands over), at
+        // Ctrl-C, and when the tracker stops listening.
+        let (ready, prepared) = std::sync::mpsc::sync_channel(READ_AHEAD_FRAMES);
+        scope.spawn(move || {
+            for &number in frames {
+                if stopped() {
+                    break;
+                }
+                let next = prepare_frame(source, number, cameras, &mut silhouettes, want_truth);
+                let failed = next.is_err();
+                if ready.send(next).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        let mut received = 0;
+        for next in &prepared {
+            if stopped() {
+                state.interrupted = true;
+                break;
+            }
+            track_frame(next?, &run, tracker, sink, state)?;
+            received += 1;
+        }
+        // The reader ends early without an error only at Ctrl-C.
+        if received < frames.len() {
             state.interrupted = true;
-            break;
         }
-        let t0 = Instant::now();
-        let frame: Frame = source.frame_of_cameras(number, cameras)?;
-        let t1 = Instant::now();
-        grays.resize(cameras.len(), GrayImage::new(1, 1));
-        masks.resize(cameras.len(), GrayImage::new(1, 1));
-        let mut have_masks = true;
-        for (slot, view) in frame.views.iter().enumerate() {
-            luma_into(&view.image, &mut grays[slot]);
-            match (&view.mask, silhouettes.as_mut()) {
-                (Some(m), _) => {
-                    if masks[slot].dimensions() != m.dimensions() {
-                        masks[slot] = GrayImage::new(m.width(), m.height());
-                    }
-                    mask_from_precomputed_into(m, &mut masks[slot])?
-                }
-                (None, Some(s)) => s[slot].mask_into(&view.image, &mut masks[slot])?,
-                (None, None) => have_masks = false,
+        Ok(())
+    })
+}
+
+/// Frames the reader thread of [`track_frames`] may have waiting for the tracker (each a
+/// few MB: the images and silhouettes of the tracked cameras).
+const READ_AHEAD_FRAMES: usize = 1;
+
+/// One frame as the reader thread hands it to the tracker.
+struct PreparedFrame {
+    number: i64,
+    frame: Frame,
+    /// Each tracked camera's gray image.
+    grays: Vec<GrayImage>,
+    /// Each tracked camera's silhouette, or `None` when the take has no masks and no background
+    /// model was learned.
+    masks: Option<Vec<GrayImage>>,
+    /// Ground truth, read when the run scores or uses an oracle.
+    truth: Option<Joints>,
+    decode_s: f64,
+    preprocess_s: f64,
+}
+
+/// Reads frame `number` of `cameras` and makes the tracker's inputs from it.
+fn prepare_frame(
+    source: &mut dyn FrameSource,
+    number: i64,
+    cameras: &[usize],
+    silhouettes: &mut Option<Vec<Silhouettes>>,
+    want_truth: bool,
+) -> Result<PreparedFrame> {
+    let t0 = Instant::now();
+    let frame: Frame = source.frame_of_cameras(number, cameras)?;
+    let t1 = Instant::now();
+    let mut grays = Vec::with_capacity(frame.views.len());
+    let mut masks = Vec::with_capacity(frame.views.len());
+    let mut have_masks = true;
+    for (slot, view) in frame.views.iter().enumerate() {
+        let mut gray = GrayImage::new(1, 1);
+        luma_into(&view.image, &mut gray);
+        grays.push(gray);
+        match (&view.mask, silhouettes.as_mut()) {
+            (Some(m), _) => {
+                let mut mask = GrayImage::new(m.width(), m.height());
+                mask_from_precomputed_into(m, &mut mask)?;
+                masks.push(mask);
             }
-        }
-        let inputs: Vec<ViewInput<'_>> = grays
-            .iter()
-            .zip(&masks)
-            .map(|(g, m)| ViewInput {
-                gray: g,
-                mask: have_masks.then_some(m),
-            })
-            .collect();
-        let t2 = Instant::now();
-        let time_s = (number - info.frame_start) as f64 / info.fps;
-        if let Some(parts) = options.oracle {
-            let joints = source
-                .ground_truth(number)?
-                .ok_or_else(|| Error::Argument {
-                    name: "oracle",
-                    value: oracle_name(&parts),
-                    expected: format!(
-                        "a take with ground truth for every frame (not frame {number})"
-                    ),
-                })?;
-            let reference = tracker_model_ik(tracker, &joints, "oracle", &oracle_name(&parts))?;
-            tracker.set_exemplar_reference(&reference, parts);
-        }
-        let result = tracker.step_at(&inputs, time_s)?;
-        let t3 = Instant::now();
-        let times = &mut state.times;
-        times.decode_s += (t1 - t0).as_secs_f64();
-        times.preprocess_s += (t2 - t1).as_secs_f64();
-        times.track_s += (t3 - t2).as_secs_f64();
-        times.tracker.observe_s += result.times.observe_s;
-        times.tracker.exemplar_s += result.times.exemplar_s;
-        times.tracker.particles_s += result.times.particles_s;
-        state.evaluations += result.likelihood_evaluations;
-        if let Some(n_eff) = result.effective_sample_size {
-            state.effective_sample_size.0 += n_eff;
-            state.effective_sample_size.1 += 1;
-        }
-        if !result.observed {
-            state.unobserved.push(number);
-        }
-        if result.initialized {
-            state.initialized.push(number);
-        }
-        let truth = if info.has_ground_truth {
-            source.ground_truth(number)?
-        } else {
-            None
-        };
-        let error = match &result.joints_in_world {
-            Some(est) => {
-                state.estimated += 1;
-                if let Some((last_number, last)) = &state.last_joints
-                    && !result.initialized
-                    && crate::metrics::track_jumped(last, est, number - last_number)
-                {
-                    state.jumps.push(number);
-                }
-                state.last_joints = Some((number, *est));
-                if let (Some(scorer), Some(camera)) =
-                    (&mut state.keypoints, tracker.cameras().first())
-                {
-                    scorer.score(number, est, camera);
-                }
-                FrameError::new(number, est, truth.as_ref(), &eval_cameras)
+            (None, Some(s)) => {
+                let mut mask = GrayImage::new(1, 1);
+                s[slot].mask_into(&view.image, &mut mask)?;
+                masks.push(mask);
             }
-            None => FrameError::without_figures(number),
-        };
-        // Kept only for the offline smoothing.
-        if let (Some(estimate), Some(_)) = (result.estimate, options.smoothing_sigma_s) {
-            state.trajectory.push(TrajectoryPoint {
-                number,
-                time_s,
-                state: estimate,
-                initialized: result.initialized,
-                truth,
-            });
+            (None, None) => have_masks = false,
         }
-        let exemplar_joints = result
-            .exemplar
-            .as_ref()
-            .map(|e| tracker.model().forward_kinematics(&e.state).joints_in_world);
-        let jpegs: Vec<OnceLock<std::result::Result<Vec<u8>, String>>> =
-            cameras.iter().map(|_| OnceLock::new()).collect();
-        sink.frame(&FrameRecord {
+    }
+    let t2 = Instant::now();
+    let truth = if want_truth {
+        source.ground_truth(number)?
+    } else {
+        None
+    };
+    Ok(PreparedFrame {
+        number,
+        frame,
+        grays,
+        masks: have_masks.then_some(masks),
+        truth,
+        decode_s: (t1 - t0).as_secs_f64(),
+        preprocess_s: (t2 - t1).as_secs_f64(),
+    })
+}
+
+/// What every frame of a run shares.
+struct RunContext<'a> {
+    info: &'a crate::SequenceInfo,
+    /// The tracked cameras (indices into the take's).
+    cameras: &'a [usize],
+    /// The tracked cameras, in which errors are scored.
+    eval_cameras: &'a [Camera],
+    options: &'a RunOptions<'a>,
+}
+
+/// Tracks one prepared frame, scores it and hands it to `sink`.
+fn track_frame(
+    prepared: PreparedFrame,
+    run: &RunContext<'_>,
+    tracker: &mut Tracker,
+    sink: &mut dyn FrameSink,
+    state: &mut RunState,
+) -> Result<()> {
+    let RunContext {
+        info,
+        cameras,
+        eval_cameras,
+        options,
+    } = run;
+    let PreparedFrame {
+        number,
+        frame,
+        grays,
+        masks,
+        truth,
+        decode_s,
+        preprocess_s,
+    } = prepared;
+    let inputs: Vec<ViewInput<'_>> = grays
+        .iter()
+        .enumerate()
+        .map(|(slot, g)| ViewInput {
+            gray: g,
+            mask: masks.as_ref().map(|m| &m[slot]),
+        })
+        .collect();
+    let time_s = (number - info.frame_start) as f64 / info.fps;
+    if let Some(parts) = options.oracle {
+        let joints = truth.ok_or_else(|| Error::Argument {
+            name: "oracle",
+            value: oracle_name(&parts),
+            expected: format!("a take with ground truth for every frame (not frame {number})"),
+        })?;
+        let reference = tracker_model_ik(tracker, &joints, "oracle", &oracle_name(&parts))?;
+        tracker.set_exemplar_reference(&reference, parts);
+    }
+    let t0 = Instant::now();
+    let result = tracker.step_at(&inputs, time_s)?;
+    let times = &mut state.times;
+    times.decode_s += decode_s;
+    times.preprocess_s += preprocess_s;
+    times.track_s += t0.elapsed().as_secs_f64();
+    times.tracker.observe_s += result.times.observe_s;
+    times.tracker.exemplar_s += result.times.exemplar_s;
+    times.tracker.particles_s += result.times.particles_s;
+    state.evaluations += result.likelihood_evaluations;
+    if let Some(n_eff) = result.effective_sample_size {
+        state.effective_sample_size.0 += n_eff;
+        state.effective_sample_size.1 += 1;
+    }
+    if !result.observed {
+        state.unobserved.push(number);
+    }
+    if result.initialized {
+        state.initialized.push(number);
+    }
+    let truth = truth.filter(|_| info.has_ground_truth);
+    let error = match &result.joints_in_world {
+        Some(est) => {
+            state.estimated += 1;
+            if let Some((last_number, last)) = &state.last_joints
+                && !result.initialized
+                && crate::metrics::track_jumped(last, est, number - last_number)
+            {
+                state.jumps.push(number);
+            }
+            state.last_joints = Some((number, *est));
+            if let (Some(scorer), Some(camera)) = (&mut state.keypoints, tracker.cameras().first())
+            {
+                scorer.score(number, est, camera);
+            }
+            FrameError::new(number, est, truth.as_ref(), eval_cameras)
+        }
+        None => FrameError::without_figures(number),
+    };
+    // Kept only for the offline smoothing.
+    if let (Some(estimate), Some(_)) = (result.estimate, options.smoothing_sigma_s) {
+        state.trajectory.push(TrajectoryPoint {
             number,
             time_s,
-            result: &result,
-            error: Some(&error).filter(|e| e.error_mm.is_some()),
-            truth: truth.as_ref(),
-            frame: &frame,
-            cameras,
-            rig: tracker.cameras(),
-            model: tracker.model(),
-            silhouettes: have_masks.then_some(masks.as_slice()),
-            exemplar_joints: exemplar_joints.as_ref(),
-            particles: tracker.particles(),
-            jpegs: &jpegs,
-        })?;
-        state.per_frame.push(error);
-        state.done += 1;
+            state: estimate,
+            initialized: result.initialized,
+            truth,
+        });
     }
+    let exemplar_joints = result
+        .exemplar
+        .as_ref()
+        .map(|e| tracker.model().forward_kinematics(&e.state).joints_in_world);
+    let jpegs: Vec<OnceLock<std::result::Result<Vec<u8>, String>>> =
+        cameras.iter().map(|_| OnceLock::new()).collect();
+    sink.frame(&FrameRecord {
+        number,
+        time_s,
+        result: &result,
+        error: Some(&error).filter(|e| e.error_mm.is_some()),
+        truth: truth.as_ref(),
+        frame: &frame,
+        cameras,
+        rig: tracker.cameras(),
+        model: tracker.model(),
+        silhouettes: masks.as_deref(),
+        exemplar_joints: exemplar_joints.as_ref(),
+        particles: tracker.particles(),
+        jpegs: &jpegs,
+    })?;
+    state.per_frame.push(error);
+    state.done += 1;
     Ok(())
 }
 

@@ -61,8 +61,9 @@ pub struct Frame {
 /// 3D positions of the 15 joints in the world, metres, in the format's joint order.
 pub type Joints = [Pt3; JOINT_COUNT];
 
-/// A take that can be read frame by frame.
-pub trait FrameSource {
+/// A take that can be read frame by frame. `Send`, because [`crate::run::run_tracker`] reads
+/// the next frames on a thread of their own while the tracker works.
+pub trait FrameSource: Send {
     /// What the take is.
     fn info(&self) -> &SequenceInfo;
 
