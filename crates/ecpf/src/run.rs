@@ -221,10 +221,12 @@ impl FrameSink for SinkSet {
     }
 }
 
-/// Wall-clock time per stage over the run, s.
+/// Wall-clock time per stage over the run, s. Reading and preprocessing run on a thread of
+/// their own, a frame ahead of the tracker, so their time overlaps `track_s`: a run takes
+/// about the larger of the two, not their sum.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct StageTimes {
-    /// Reading and decoding frames.
+    /// Reading and decoding (or rendering) frames.
     pub decode_s: f64,
     /// Silhouettes (background model or masks) and gray conversion.
     pub preprocess_s: f64,

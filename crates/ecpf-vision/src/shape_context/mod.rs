@@ -237,6 +237,19 @@ pub struct ShapeContexts {
 /// Angular groups per ring of the pruning bound (contiguous runs of angular bins).
 const ANGULAR_GROUPS: usize = 4;
 
+/// Number of pruning groups of `radial_bins` rings of `angular_groups` groups, padded to a
+/// multiple of [`GROUP_LANES`].
+fn padded_group_count(radial_bins: usize, angular_groups: usize) -> usize {
+    (radial_bins * angular_groups).div_ceil(GROUP_LANES) * GROUP_LANES
+}
+
+/// The pruning group of bin `k` (`ring × angular_bins + angular bin`): its ring's
+/// `angular_groups` groups split the angular bins into contiguous runs.
+fn group_of_bin(k: usize, angular_bins: usize, angular_groups: usize) -> usize {
+    let (r, a) = (k / angular_bins, k % angular_bins);
+    r * angular_groups + a * angular_groups / angular_bins
+}
+
 impl ShapeContexts {
     /// An empty set of shape contexts (no points, no bins), ready to be filled by
     /// [`ShapeContexts::compute_into`].
@@ -376,8 +389,7 @@ impl ShapeContexts {
         {
             out.fill(0.0);
             for (k, &v) in norms.iter().enumerate() {
-                let (r, a) = (k / na, k % na);
-                let g = r * ng + a * ng / na;
+                let g = group_of_bin(k, na, ng);
                 out[g] += v;
                 out[groups + g] += data[2 * k];
                 out[2 * groups + g] += data[2 * k + 1];
@@ -387,7 +399,7 @@ impl ShapeContexts {
 
     /// Number of pruning groups, padded to a multiple of [`GROUP_LANES`].
     fn padded_groups(&self) -> usize {
-        (self.radial_bins * self.angular_groups).div_ceil(GROUP_LANES) * GROUP_LANES
+        padded_group_count(self.radial_bins, self.angular_groups)
     }
 
     /// Group norm sums of point `i` (see [`group_lower_bound`]).

@@ -1,7 +1,7 @@
 //! Shape contexts in the compact form an exemplar set keeps them in ([`PackedShapeContexts`]):
 //! 16-bit fixed point with one scale per point, a third of the bytes of [`ShapeContexts`].
 
-use super::{ShapeContexts, pruning::GROUP_LANES};
+use super::{ShapeContexts, group_of_bin, padded_group_count};
 
 /// Largest magnitude a packed value is scaled to. Below `i16::MAX` by more than the rounding
 /// of the three or four bins a group sums, so integer group sums of rounded bins never overflow.
@@ -112,7 +112,7 @@ impl PackedShapeContexts {
             let mut x_sums = vec![0i32; groups];
             let mut y_sums = vec![0i32; groups];
             for (k, &nrm) in norms.iter().enumerate() {
-                let g = out.group_of(k);
+                let g = group_of_bin(k, out.angular_bins, out.angular_groups);
                 norm_sums[g] += nrm;
                 x_sums[g] += i32::from(out.data[start + 2 * k]);
                 y_sums[g] += i32::from(out.data[start + 2 * k + 1]);
@@ -188,17 +188,9 @@ impl PackedShapeContexts {
         &self.data[i * 2 * self.bins..(i + 1) * 2 * self.bins]
     }
 
-    /// Number of pruning groups, padded to a multiple of [`GROUP_LANES`] (as
-    /// [`ShapeContexts`]).
+    /// Number of pruning groups, padded (as [`ShapeContexts`]'s).
     pub(super) fn padded_groups(&self) -> usize {
-        (self.radial_bins * self.angular_groups).div_ceil(GROUP_LANES) * GROUP_LANES
-    }
-
-    /// The pruning group of bin `k`.
-    fn group_of(&self, k: usize) -> usize {
-        let (na, ng) = (self.angular_bins, self.angular_groups);
-        let (r, a) = (k / na, k % na);
-        r * ng + a * ng / na.max(1)
+        padded_group_count(self.radial_bins, self.angular_groups)
     }
 
     /// Whether `self` and a query use the same bin layout (an empty side is compatible with
