@@ -20,10 +20,16 @@
 //! ([`ImageLikelihood::penalty_besides_ssd`](super::ImageLikelihood::penalty_besides_ssd)),
 //! without this term.
 //!
-//! It is on by default with weight 0.3, `σ` 2 px and `max_z` 6: it took the nine held-apart
-//! takes from 1 046 / 1 037 / 1 018 to 980 / 1 017 / 1 009 mm and `walk` from 120 to 113 mm,
-//! and counted in the lost-track test it re-initialised seven tracks that had held without it;
-//! the measurements are in `docs/EXPERIMENTS.md`.
+//! It is **off by default** (weight 0; `σ` 2 px and `max_z` 6 when it is turned on). It needs
+//! a mask whose sides are the body's: on our own renders with their exact masks, weight 0.3
+//! took the nine held-apart synthetic takes from 1 046 / 1 037 / 1 018 to 980 / 1 017 /
+//! 1 009 mm and `walk` from 120 to 113 mm, so it was on by default. On the evaluation suite
+//! (`ecpf eval`: another renderer, another body, clothes that widen the outline, shadows, masks
+//! from the background model) it costs: weight 0.3 gives 250 mm, 0.1 243 mm, 0 228 / 235 mm
+//! (particle seeds 0 / 1), 1 268 mm; on the real `sports2d-walk` 0.3 gives 24.5 / 70.3 px
+//! (median / p90) and 0 22.3 / 64.4 px. Walk's five-seed means go from 61.8 / 62.7 / 64.8 to
+//! 62.3 / 64.0 / 67.6 mm without it. Turn it on (`[tracker.likelihood.extent] weight = 0.3`)
+//! only for masks as exact as a renderer's; the measurements are in `docs/EXPERIMENTS.md`.
 
 use ecpf_core::{Pt3, Real};
 use image::GrayImage;
@@ -46,10 +52,10 @@ pub struct ExtentParams {
 }
 
 impl Default for ExtentParams {
-    /// Weight 0.3 (the tracker's), 2 px, capped at 6 σ.
+    /// Off (weight 0); when turned on, 2 px, capped at 6 σ.
     fn default() -> Self {
         Self {
-            weight: 0.3,
+            weight: 0.0,
             sigma_px: 2.0,
             max_z: 6.0,
         }

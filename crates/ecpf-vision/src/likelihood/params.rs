@@ -43,8 +43,8 @@ pub struct LikelihoodParams {
     pub self_occlusion: bool,
 }
 impl Default for LikelihoodParams {
-    /// The tracker's likelihood: the paper's two SSDs plus the uncovered foreground, every
-    /// prior and the extent term at their defaults, scale 40. Why each is on, and what it was
+    /// The tracker's likelihood: the paper's two SSDs plus the uncovered foreground and every
+    /// prior at their defaults, the extent term off, scale 40. Why each is on, and what it was
     /// measured to give, is in `docs/EXPERIMENTS.md`.
     fn default() -> Self {
         Self {

@@ -150,7 +150,7 @@ fn default_sigma_smooth() -> StateVector<STATE_DIM> {
 /// rotation, 0.02 rad for the joints, and the smooth model's 3 cm per frame for the root
 /// translation. The exemplar's root move is trusted only in part along the line of sight
 /// ([`TrackerConfig::translation_trust`]), where one view measures least, so the cloud needs the
-/// spread for the likelihood (the floor and the silhouette's extent) to pull it to the right
+/// spread for the likelihood (the floor; the silhouette's extent when it is on) to pull it to the right
 /// distance: with half of it (1.5 cm) the nine held-apart takes summed 980 / 1 017 / 1 009 mm
 /// (particle seeds 0 / 1 / 2), with 3 cm 965 / 948 / 907, with 5 cm 953 / 971 (seeds 0 / 1); 3
 /// cm for the root rotation too gave 953, 0.08 rad for the joints 973 (seed 0).
