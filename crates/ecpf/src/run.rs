@@ -555,12 +555,22 @@ fn track_frames(
         // while the tracker works on this one; it stops at an error (which it hands over), at
         // Ctrl-C, and when the tracker stops listening.
         let (ready, prepared) = std::sync::mpsc::sync_channel(READ_AHEAD_FRAMES);
+        // Tracked frames' image buffers go back to the reader, which fills them again.
+        let (done, spares) = std::sync::mpsc::channel::<FrameBuffers>();
         scope.spawn(move || {
             for &number in frames {
                 if stopped() {
                     break;
                 }
-                let next = prepare_frame(source, number, cameras, &mut silhouettes, want_truth);
+                let buffers = spares.try_recv().unwrap_or_default();
+                let next = prepare_frame(
+                    source,
+                    number,
+                    cameras,
+                    &mut silhouettes,
+                    want_truth,
+                    buffers,
+                );
                 let failed = next.is_err();
                 if ready.send(next).is_err() || failed {
                     break;
@@ -573,7 +583,10 @@ fn track_frames(
                 state.interrupted = true;
                 break;
             }
-            track_frame(next?, &run, tracker, sink, state)?;
+            let next = next?;
+            track_frame(&next, &run, tracker, sink, state)?;
+            // The reader may have finished; then the buffers are simply dropped.
+            let _ = done.send(next.buffers);
             received += 1;
         }
         // The reader ends early without an error only at Ctrl-C.
@@ -588,50 +601,56 @@ fn track_frames(
 /// few MB: the images and silhouettes of the tracked cameras).
 const READ_AHEAD_FRAMES: usize = 1;
 
+/// The images the tracker gets from one frame, reused from frame to frame.
+#[derive(Default)]
+struct FrameBuffers {
+    /// Each tracked camera's gray image.
+    grays: Vec<GrayImage>,
+    /// Each tracked camera's silhouette (empty when the frame has none).
+    masks: Vec<GrayImage>,
+}
+
 /// One frame as the reader thread hands it to the tracker.
 struct PreparedFrame {
     number: i64,
     frame: Frame,
-    /// Each tracked camera's gray image.
-    grays: Vec<GrayImage>,
-    /// Each tracked camera's silhouette, or `None` when the take has no masks and no background
-    /// model was learned.
-    masks: Option<Vec<GrayImage>>,
+    buffers: FrameBuffers,
+    /// Whether `buffers.masks` holds a silhouette per camera: `false` when the take has no
+    /// masks and no background model was learned.
+    have_masks: bool,
     /// Ground truth, read when the run scores or uses an oracle.
     truth: Option<Joints>,
     decode_s: f64,
     preprocess_s: f64,
 }
 
-/// Reads frame `number` of `cameras` and makes the tracker's inputs from it.
+/// Reads frame `number` of `cameras` and makes the tracker's inputs from it, into `buffers`
+/// (those of a frame already tracked, or empty ones).
 fn prepare_frame(
     source: &mut dyn FrameSource,
     number: i64,
     cameras: &[usize],
     silhouettes: &mut Option<Vec<Silhouettes>>,
     want_truth: bool,
+    mut buffers: FrameBuffers,
 ) -> Result<PreparedFrame> {
     let t0 = Instant::now();
     let frame: Frame = source.frame_of_cameras(number, cameras)?;
     let t1 = Instant::now();
-    let mut grays = Vec::with_capacity(frame.views.len());
-    let mut masks = Vec::with_capacity(frame.views.len());
+    let FrameBuffers { grays, masks } = &mut buffers;
+    grays.resize(frame.views.len(), GrayImage::new(1, 1));
+    masks.resize(frame.views.len(), GrayImage::new(1, 1));
     let mut have_masks = true;
     for (slot, view) in frame.views.iter().enumerate() {
-        let mut gray = GrayImage::new(1, 1);
-        luma_into(&view.image, &mut gray);
-        grays.push(gray);
+        luma_into(&view.image, &mut grays[slot]);
         match (&view.mask, silhouettes.as_mut()) {
             (Some(m), _) => {
-                let mut mask = GrayImage::new(m.width(), m.height());
-                mask_from_precomputed_into(m, &mut mask)?;
-                masks.push(mask);
+                if masks[slot].dimensions() != m.dimensions() {
+                    masks[slot] = GrayImage::new(m.width(), m.height());
+                }
+                mask_from_precomputed_into(m, &mut masks[slot])?
             }
-            (None, Some(s)) => {
-                let mut mask = GrayImage::new(1, 1);
-                s[slot].mask_into(&view.image, &mut mask)?;
-                masks.push(mask);
-            }
+            (None, Some(s)) => s[slot].mask_into(&view.image, &mut masks[slot])?,
             (None, None) => have_masks = false,
         }
     }
@@ -644,8 +663,8 @@ fn prepare_frame(
     Ok(PreparedFrame {
         number,
         frame,
-        grays,
-        masks: have_masks.then_some(masks),
+        buffers,
+        have_masks,
         truth,
         decode_s: (t1 - t0).as_secs_f64(),
         preprocess_s: (t2 - t1).as_secs_f64(),
@@ -664,7 +683,7 @@ struct RunContext<'a> {
 
 /// Tracks one prepared frame, scores it and hands it to `sink`.
 fn track_frame(
-    prepared: PreparedFrame,
+    prepared: &PreparedFrame,
     run: &RunContext<'_>,
     tracker: &mut Tracker,
     sink: &mut dyn FrameSink,
@@ -676,21 +695,23 @@ fn track_frame(
         eval_cameras,
         options,
     } = run;
-    let PreparedFrame {
+    let &PreparedFrame {
         number,
-        frame,
-        grays,
-        masks,
+        ref frame,
+        ref buffers,
+        have_masks,
         truth,
         decode_s,
         preprocess_s,
     } = prepared;
-    let inputs: Vec<ViewInput<'_>> = grays
+    let masks = have_masks.then_some(buffers.masks.as_slice());
+    let inputs: Vec<ViewInput<'_>> = buffers
+        .grays
         .iter()
         .enumerate()
         .map(|(slot, g)| ViewInput {
             gray: g,
-            mask: masks.as_ref().map(|m| &m[slot]),
+            mask: masks.map(|m| &m[slot]),
         })
         .collect();
     let time_s = (number - info.frame_start) as f64 / info.fps;
@@ -764,11 +785,11 @@ fn track_frame(
         result: &result,
         error: Some(&error).filter(|e| e.error_mm.is_some()),
         truth: truth.as_ref(),
-        frame: &frame,
+        frame,
         cameras,
         rig: tracker.cameras(),
         model: tracker.model(),
-        silhouettes: masks.as_deref(),
+        silhouettes: masks,
         exemplar_joints: exemplar_joints.as_ref(),
         particles: tracker.particles(),
         jpegs: &jpegs,

@@ -89,6 +89,8 @@ impl PackedShapeContexts {
         let mut vectors = vec![0.0f32; 2 * bins];
         let mut norms = vec![0.0f32; bins];
         let mut norm_sums = vec![0.0f32; groups];
+        let mut x_sums = vec![0i32; groups];
+        let mut y_sums = vec![0i32; groups];
         for i in 0..n {
             let row = &contexts.data[i * 2 * bins..(i + 1) * 2 * bins];
             let largest = contexts
@@ -109,8 +111,8 @@ impl PackedShapeContexts {
             // Group sums of exactly the values stored: norm sums of the dequantized bins, and
             // integer vector sums.
             norm_sums.fill(0.0);
-            let mut x_sums = vec![0i32; groups];
-            let mut y_sums = vec![0i32; groups];
+            x_sums.fill(0);
+            y_sums.fill(0);
             for (k, &nrm) in norms.iter().enumerate() {
                 let g = group_of_bin(k, out.angular_bins, out.angular_groups);
                 norm_sums[g] += nrm;
