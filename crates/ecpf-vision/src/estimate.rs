@@ -66,6 +66,8 @@ impl Default for FeatureParams {
 #[derive(Debug, Clone, Default)]
 pub struct FeatureScratch {
     edges: EdgeScratch,
+    /// The part of the frame the edge detector runs on, and its edges.
+    window: GrayImage,
     edge_image: GrayImage,
     band: GrayImage,
     pixels: Vec<EdgePoint>,
@@ -134,15 +136,6 @@ pub fn shape_features_turned_into(
     scratch: &mut FeatureScratch,
     out: &mut ShapeFeatures,
 ) -> Result<()> {
-    if scratch.edge_image.dimensions() != gray.dimensions() {
-        scratch.edge_image = GrayImage::new(gray.width(), gray.height());
-    }
-    canny_into(
-        gray,
-        &params.canny,
-        &mut scratch.edges,
-        &mut scratch.edge_image,
-    )?;
     match mask {
         Some(m) => {
             if m.dimensions() != gray.dimensions() {
@@ -158,22 +151,25 @@ pub fn shape_features_turned_into(
                 params.boundary_only,
                 &mut scratch.band,
             ) {
-                Some(origin) => edge_points_in_window_into(
-                    &scratch.edge_image,
-                    &scratch.edges,
-                    &scratch.band,
-                    origin,
-                    &mut scratch.pixels,
-                )?,
+                Some(origin) => band_edge_points_into(gray, params, origin, scratch)?,
                 None => scratch.pixels.clear(),
             }
         }
-        None => edge_points_into(
-            &scratch.edge_image,
-            &scratch.edges,
-            None,
-            &mut scratch.pixels,
-        )?,
+        None => {
+            reshape_gray(&mut scratch.edge_image, gray.width(), gray.height());
+            canny_into(
+                gray,
+                &params.canny,
+                &mut scratch.edges,
+                &mut scratch.edge_image,
+            )?;
+            edge_points_into(
+                &scratch.edge_image,
+                &scratch.edges,
+                None,
+                &mut scratch.pixels,
+            )?
+        }
     }
     if scratch.pixels.len() < 3 {
         return Err(VisionError::Empty {
@@ -212,6 +208,72 @@ pub fn shape_features_turned_into(
         &mut scratch.contexts,
         &mut out.contexts,
     )
+}
+
+/// Pixels, beyond the edge detector's reach ([`CannyParams::reach_px`]), by which the window
+/// that [`band_edge_points_into`] runs the detector on exceeds the silhouette band: room for
+/// hysteresis to follow an edge out of the band and back.
+const HYSTERESIS_MARGIN_PX: u32 = 12;
+
+/// The edge pixels of `gray` inside the silhouette band (`scratch.band`, placed at
+/// `band_origin`) into `scratch.pixels`, in image coordinates. The edge detector runs only on
+/// the band's window grown by its reach and [`HYSTERESIS_MARGIN_PX`] (clipped to the image),
+/// not on the whole frame: the pixels are the whole frame's, except where hysteresis would
+/// have joined a weak edge to a strong one only along a path leaving that window. On walk
+/// the window is a tenth of the frame.
+fn band_edge_points_into(
+    gray: &GrayImage,
+    params: &FeatureParams,
+    (bx, by): (u32, u32),
+    scratch: &mut FeatureScratch,
+) -> Result<()> {
+    let reach = params.canny.reach_px().saturating_add(HYSTERESIS_MARGIN_PX);
+    let (w, h) = gray.dimensions();
+    let (x0, y0) = (bx.saturating_sub(reach), by.saturating_sub(reach));
+    let x1 = bx
+        .saturating_add(scratch.band.width())
+        .saturating_add(reach)
+        .min(w);
+    let y1 = by
+        .saturating_add(scratch.band.height())
+        .saturating_add(reach)
+        .min(h);
+    let (ww, wh) = (x1 - x0, y1 - y0);
+    reshape_gray(&mut scratch.window, ww, wh);
+    let (stride, row) = (w as usize, ww as usize);
+    for (dst, y) in scratch.window.chunks_exact_mut(row).zip(y0..y1) {
+        let start = y as usize * stride + x0 as usize;
+        dst.copy_from_slice(&gray.as_raw()[start..start + row]);
+    }
+    reshape_gray(&mut scratch.edge_image, ww, wh);
+    canny_into(
+        &scratch.window,
+        &params.canny,
+        &mut scratch.edges,
+        &mut scratch.edge_image,
+    )?;
+    edge_points_in_window_into(
+        &scratch.edge_image,
+        &scratch.edges,
+        &scratch.band,
+        (bx - x0, by - y0),
+        &mut scratch.pixels,
+    )?;
+    let (dx, dy) = (x0 as f32, y0 as f32);
+    for p in &mut scratch.pixels {
+        p.x_px += dx;
+        p.y_px += dy;
+    }
+    Ok(())
+}
+
+/// Makes `image` `w × h`, reusing its buffer (the contents are left to the caller).
+fn reshape_gray(image: &mut GrayImage, w: u32, h: u32) {
+    if image.dimensions() != (w, h) {
+        let mut raw = std::mem::take(image).into_raw();
+        raw.resize(w as usize * h as usize, 0);
+        *image = GrayImage::from_raw(w, h, raw).unwrap_or_else(|| GrayImage::new(w, h));
+    }
 }
 
 /// `p` turned about `centre` by the angle whose sine and cosine are given (+x towards +y).
@@ -637,6 +699,45 @@ mod tests {
             }
         }
         m
+    }
+
+    /// A striped figure in a box, a cluttered patch far from it, and a box touching the
+    /// image's border (where the window is clipped).
+    fn cluttered_frame(w: u32, h: u32) -> GrayImage {
+        GrayImage::from_fn(w, h, |x, y| {
+            let v = if (60..100).contains(&x) && (30..95).contains(&y) {
+                if (x / 3 + y / 7) % 2 == 0 { 200 } else { 150 }
+            } else if x < 25 && y < 25 {
+                ((x * 37 + y * 91) % 251) as u8
+            } else if x >= 140 && y >= 80 {
+                220
+            } else {
+                60
+            };
+            image::Luma([v])
+        })
+    }
+
+    #[test]
+    fn the_band_window_finds_the_whole_frames_edges() {
+        let (w, h) = (160, 120);
+        let gray = cluttered_frame(w, h);
+        let params = FeatureParams::default();
+        for boxes in [vec![(60, 30, 100, 95)], vec![(140, 80, 160, 120)]] {
+            let m = mask(w, h, &boxes);
+            let mut scratch = FeatureScratch::default();
+            let origin =
+                silhouette_band_into(&m, params.roi_dilate_px, false, &mut scratch.band).unwrap();
+            band_edge_points_into(&gray, &params, origin, &mut scratch).unwrap();
+            let mut edges = EdgeScratch::default();
+            let mut edge_image = GrayImage::new(w, h);
+            canny_into(&gray, &params.canny, &mut edges, &mut edge_image).unwrap();
+            let mut whole = Vec::new();
+            edge_points_in_window_into(&edge_image, &edges, &scratch.band, origin, &mut whole)
+                .unwrap();
+            assert!(whole.len() > 20, "{boxes:?}: {} edge pixels", whole.len());
+            assert_eq!(scratch.pixels, whole, "{boxes:?}");
+        }
     }
 
     #[test]

@@ -23,7 +23,7 @@ fn reflect101(i: isize, n: usize) -> usize {
 }
 
 /// Taps of a Gaussian kernel: `ksize`, or OpenCV's 8-bit rule `round(6·sigma+1)|1` for 0.
-fn kernel_taps(sigma: f32, ksize: usize) -> usize {
+pub(crate) fn kernel_taps(sigma: f32, ksize: usize) -> usize {
     if ksize > 0 {
         ksize
     } else {

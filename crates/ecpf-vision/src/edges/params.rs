@@ -53,6 +53,18 @@ impl Default for CannyParams {
 }
 
 impl CannyParams {
+    /// How far, px, the detector's response at a pixel depends on the image around it before
+    /// hysteresis: the Gaussian's half width, one for the Sobel gradient and one for the
+    /// non-maximum suppression. (Hysteresis follows edges any distance.)
+    pub fn reach_px(&self) -> u32 {
+        let blur = if self.sigma > 0.0 {
+            super::blur::kernel_taps(self.sigma, self.ksize) / 2
+        } else {
+            0
+        };
+        u32::try_from(blur).unwrap_or(u32::MAX).saturating_add(2)
+    }
+
     /// Checks that every field is finite, `0 <= low <= high`, `0 <= sigma <= MAX_SIGMA_PX` and
     /// `ksize` is 0 or odd and at most [`MAX_KSIZE`].
     pub fn validate(&self) -> Result<()> {
