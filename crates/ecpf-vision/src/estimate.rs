@@ -215,12 +215,13 @@ pub fn shape_features_turned_into(
 /// hysteresis to follow an edge out of the band and back.
 const HYSTERESIS_MARGIN_PX: u32 = 12;
 
-/// The edge pixels of `gray` inside the silhouette band (`scratch.band`, placed at
-/// `band_origin`) into `scratch.pixels`, in image coordinates. The edge detector runs only on
-/// the band's window grown by its reach and [`HYSTERESIS_MARGIN_PX`] (clipped to the image),
-/// not on the whole frame: the pixels are the whole frame's, except where hysteresis would
-/// have joined a weak edge to a strong one only along a path leaving that window. On walk
-/// the window is a tenth of the frame.
+/// The edge pixels of `gray` inside the silhouette band (`scratch.band`, its top-left corner
+/// at `(bx, by)` in the image) into `scratch.pixels`, in image coordinates. The edge detector
+/// runs only on the band's window grown by its reach and [`HYSTERESIS_MARGIN_PX`] (clipped to
+/// the image), not on the whole frame: the pixels are the whole frame's, except where
+/// hysteresis would have joined a weak edge to a strong one only along a path leaving that
+/// window. (On walk this made the run 1.10–1.18× faster; docs/EXPERIMENTS.md, "Canny on the
+/// silhouette's window".)
 fn band_edge_points_into(
     gray: &GrayImage,
     params: &FeatureParams,
