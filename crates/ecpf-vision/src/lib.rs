@@ -14,6 +14,7 @@ mod progress;
 mod raster;
 mod shape_context;
 mod shapeme;
+mod simd;
 mod tps;
 mod tracker;
 

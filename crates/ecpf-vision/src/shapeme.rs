@@ -16,6 +16,7 @@
 use crate::shape_context::{
     PackedShapeContexts, ShapeContexts, bin_layout_mismatch, descriptor_cost,
 };
+use crate::simd::avx2_dispatch;
 use crate::{Result, VisionError};
 
 #[cfg(feature = "rayon")]
@@ -134,19 +135,7 @@ impl ShapemeCodebook {
     /// The shapeme nearest (eq. 11) to a descriptor given as bin vectors and bin norms (ties
     /// go to the lower index).
     fn nearest(&self, data: &[f32], norms: &[f32]) -> usize {
-        let mut best = (f32::INFINITY, 0);
-        for (c, (cd, cn)) in self
-            .centers
-            .chunks_exact(2 * self.bins)
-            .zip(self.norms.chunks_exact(self.bins))
-            .enumerate()
-        {
-            let d = descriptor_cost(data, norms, cd, cn);
-            if d < best.0 {
-                best = (d, c);
-            }
-        }
-        best.1
+        nearest_center(&self.centers, &self.norms, self.bins, data, norms)
     }
 
     /// Nearest shapeme of each of `count` descriptors.
@@ -285,6 +274,41 @@ impl ShapemeCodebook {
         }
         Ok(())
     }
+}
+
+/// The index of the centre (bin vectors `centers`, bin norms `center_norms`, `bins` bins each)
+/// nearest by eq. (11) to the descriptor `data`, `norms`; ties go to the lower index.
+#[inline(always)]
+fn nearest_center_kernel(
+    centers: &[f32],
+    center_norms: &[f32],
+    bins: usize,
+    data: &[f32],
+    norms: &[f32],
+) -> usize {
+    let mut best = (f32::INFINITY, 0);
+    for (c, (cd, cn)) in centers
+        .chunks_exact(2 * bins)
+        .zip(center_norms.chunks_exact(bins))
+        .enumerate()
+    {
+        let d = descriptor_cost(data, norms, cd, cn);
+        if d < best.0 {
+            best = (d, c);
+        }
+    }
+    best.1
+}
+
+avx2_dispatch! {
+    /// [`nearest_center_kernel`], with AVX2 where the CPU has it.
+    fn nearest_center(
+        centers: &[f32],
+        center_norms: &[f32],
+        bins: usize,
+        data: &[f32],
+        norms: &[f32],
+    ) -> usize = nearest_center_kernel;
 }
 
 /// The χ² distance `½ Σ (a − b)² / (a + b)` of two histograms of equal length (0/0 terms

@@ -3,6 +3,7 @@
 //! ([`cost_matrix_into`]), the cost that the bipartite matching of eq. (12) minimises.
 
 use super::ShapeContexts;
+use crate::simd::avx2_dispatch;
 use crate::{Result, VisionError};
 
 #[cfg(feature = "rayon")]
@@ -20,7 +21,7 @@ const LANES: usize = 8;
 /// turns the 0/0 of two empty bins into 0 and changes no other term (any non-empty bin has a
 /// norm far above 1e-31). Exactly symmetric in its two descriptors (same operations in the
 /// same order). Written as plain loops over fixed-size chunks so that it vectorises.
-#[inline]
+#[inline(always)]
 pub(crate) fn descriptor_cost(a: &[f32], an: &[f32], b: &[f32], bn: &[f32]) -> f32 {
     let mut acc = [0.0f32; 2 * LANES];
     let mut a_it = a.chunks_exact(2 * LANES);
@@ -97,26 +98,82 @@ pub fn cost_matrix_into(a: &ShapeContexts, b: &ShapeContexts, out: &mut Vec<f64>
         return Ok(());
     }
     out.resize(n * m, 0.0);
-    let fill_row = |i: usize, row: &mut [f64]| {
-        let ad = &a.data[i * 2 * bins..(i + 1) * 2 * bins];
-        let an = &a.norms[i * bins..(i + 1) * bins];
-        for ((o, bd), bn) in row
-            .iter_mut()
-            .zip(b.data.chunks_exact(2 * bins))
-            .zip(b.norms.chunks_exact(bins))
-        {
-            *o = f64::from(descriptor_cost(ad, an, bd, bn));
-        }
-    };
     #[cfg(feature = "rayon")]
     if n * m * bins >= PAR_MIN_COST_WORK {
         out.par_chunks_mut(m)
             .enumerate()
-            .for_each(|(i, row)| fill_row(i, row));
+            .for_each(|(i, row)| cost_row(a, b, i, row));
         return Ok(());
     }
     for (i, row) in out.chunks_exact_mut(m).enumerate() {
-        fill_row(i, row);
+        cost_row(a, b, i, row);
     }
     Ok(())
+}
+
+/// Row `i` of [`cost_matrix_into`]'s matrix: `row[j] = d(a_i, b_j)`.
+#[inline(always)]
+fn cost_row_kernel(a: &ShapeContexts, b: &ShapeContexts, i: usize, row: &mut [f64]) {
+    let bins = a.bins();
+    let ad = &a.data[i * 2 * bins..(i + 1) * 2 * bins];
+    let an = &a.norms[i * bins..(i + 1) * bins];
+    for ((o, bd), bn) in row
+        .iter_mut()
+        .zip(b.data.chunks_exact(2 * bins))
+        .zip(b.norms.chunks_exact(bins))
+    {
+        *o = f64::from(descriptor_cost(ad, an, bd, bn));
+    }
+}
+
+avx2_dispatch! {
+    /// [`cost_row_kernel`], with AVX2 where the CPU has it.
+    fn cost_row(a: &ShapeContexts, b: &ShapeContexts, i: usize, row: &mut [f64]) = cost_row_kernel;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    avx2_dispatch! {
+        fn dispatched_cost(a: &[f32], an: &[f32], b: &[f32], bn: &[f32]) -> f32 = descriptor_cost;
+    }
+
+    /// The AVX2 build of eq. (11) gives the baseline build's bits (no fused multiply-add, the
+    /// same operations in the same order), on bin counts that are and are not a multiple of
+    /// the kernel's lanes, with empty bins.
+    #[test]
+    fn the_avx2_build_gives_the_baseline_bits() {
+        let mut state = 7u64;
+        let mut uniform = || {
+            state = ecpf_core::rng::splitmix64(state);
+            (state >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        for bins in [1, 8, 60, 61] {
+            for _ in 0..50 {
+                let mut vectors = |empty: f32| -> (Vec<f32>, Vec<f32>) {
+                    let v: Vec<f32> = (0..2 * bins)
+                        .map(|_| uniform())
+                        .collect::<Vec<_>>()
+                        .chunks_exact(2)
+                        .flat_map(|p| {
+                            if p[0] < empty {
+                                [0.0, 0.0]
+                            } else {
+                                [p[0], p[1]]
+                            }
+                        })
+                        .collect();
+                    let n = v.chunks_exact(2).map(|p| p[0].hypot(p[1])).collect();
+                    (v, n)
+                };
+                let ((a, an), (b, bn)) = (vectors(-0.3), vectors(-0.2));
+                let (plain, wide) = (
+                    descriptor_cost(&a, &an, &b, &bn),
+                    dispatched_cost(&a, &an, &b, &bn),
+                );
+                assert_eq!(plain.to_bits(), wide.to_bits(), "bins {bins}");
+            }
+        }
+    }
 }

@@ -64,7 +64,8 @@ pub struct PackedShapeContexts {
     pub(super) scales: Vec<f32>,
     /// `n × bins × 2` components, as [`ShapeContexts::data`].
     pub(super) data: Vec<i16>,
-    /// Per point, planar `[norm sums | x sums | y sums]` of `padded_groups()` entries each.
+    /// Per point, planar `[norm sums | x sums | y sums]` of `group_count()` entries each (not
+    /// padded: the pruning pads them when it unpacks a candidate, which keeps the set smaller).
     pub(super) group_sums: Vec<i16>,
     pub(super) mean_distance_px: f32,
 }
@@ -84,7 +85,7 @@ impl PackedShapeContexts {
             group_sums: Vec::new(),
             mean_distance_px: contexts.mean_distance_px,
         };
-        let groups = out.padded_groups();
+        let groups = out.group_count();
         out.group_sums.reserve(n * groups * 3);
         let mut vectors = vec![0.0f32; 2 * bins];
         let mut norms = vec![0.0f32; bins];
@@ -190,6 +191,11 @@ impl PackedShapeContexts {
         &self.data[i * 2 * self.bins..(i + 1) * 2 * self.bins]
     }
 
+    /// Number of pruning groups, as stored in `group_sums`.
+    pub(super) fn group_count(&self) -> usize {
+        self.radial_bins * self.angular_groups
+    }
+
     /// Number of pruning groups, padded (as [`ShapeContexts`]'s).
     pub(super) fn padded_groups(&self) -> usize {
         padded_group_count(self.radial_bins, self.angular_groups)
@@ -222,7 +228,7 @@ fn saturate(v: i32) -> i16 {
 
 /// The bin vectors (`scale · q`) and bin norms that packed components `q` stand for. The norms
 /// are computed as [`ShapeContexts::compute_into`] computes them.
-#[inline]
+#[inline(always)]
 pub(super) fn dequantize(q: &[i16], scale: f32, vectors: &mut [f32], norms: &mut [f32]) {
     for (v, &q) in vectors.iter_mut().zip(q) {
         *v = f32::from(q) * scale;

@@ -7,6 +7,7 @@ use std::borrow::Borrow;
 use super::distance::descriptor_cost;
 use super::packed::dequantize;
 use super::{PackedShapeContexts, ShapeContexts, bin_layout_mismatch};
+use crate::simd::avx2_dispatch;
 use crate::{Result, VisionError};
 
 #[cfg(feature = "rayon")]
@@ -28,7 +29,7 @@ pub const DEFAULT_REPRESENTATIVE_COUNT: usize = 16;
 /// interval allows.
 ///
 /// [`descriptor_cost`]: super::distance::descriptor_cost
-#[inline]
+#[inline(always)]
 pub(super) fn group_lower_bound(ag: &[f32], bg: &[f32], scale: f32) -> f32 {
     let g = ag.len() / 3;
     let half_step = 0.5 * scale;
@@ -62,7 +63,9 @@ pub(super) fn group_lower_bound(ag: &[f32], bg: &[f32], scale: f32) -> f32 {
 }
 
 /// Lanes of [`group_lower_bound`]; the group count is padded to a multiple (empty groups add 0).
-pub(super) const GROUP_LANES: usize = 4;
+/// 8 fills an AVX2 register ([`crate::simd`]); with 5 × 4 groups it pads 20 to 24, which
+/// measured faster on walk than 4 lanes without padding.
+pub(super) const GROUP_LANES: usize = 8;
 
 /// Relative slack applied to [`group_lower_bound`] before pruning with it, so that `f32`
 /// rounding can never prune the true minimum.
@@ -74,38 +77,54 @@ struct Representative<'a> {
     groups: &'a [f32],
 }
 
-/// Buffers of [`shortlist`]'s search of one candidate: the candidate unpacked to `f32` for
-/// all representatives (the stored group sums at once; each descriptor's vectors and norms,
-/// as [`PackedShapeContexts::unpack_into`] gives them, when eq. 11 first needs them) and the
-/// bounds of its descriptors.
+/// Buffers of [`shortlist`]'s search of one candidate: the candidate unpacked to `f32` once for
+/// all representatives (its group sums, and its descriptors' vectors and norms as
+/// [`PackedShapeContexts::unpack_into`] gives them) and the bounds of its descriptors.
+/// Unpacking every descriptor at once, in one pass over the packed data, measured faster on
+/// walk than unpacking each when eq. 11 first needs it, although the pruning needs only some.
 #[derive(Default)]
 struct PruneScratch {
     vectors: Vec<f32>,
     norms: Vec<f32>,
-    /// Whether descriptor `j` is in `vectors` and `norms` yet.
-    unpacked: Vec<bool>,
     groups: Vec<f32>,
     bounds: Vec<f32>,
 }
 
 impl PruneScratch {
+    #[inline(always)]
     fn unpack(&mut self, cand: &PackedShapeContexts) {
         let bins = cand.bins;
         self.vectors.resize(cand.n * 2 * bins, 0.0);
         self.norms.resize(cand.n * bins, 0.0);
-        self.unpacked.clear();
-        self.unpacked.resize(cand.n, false);
-        let groups = 3 * cand.padded_groups();
-        self.groups.resize(cand.n * groups, 0.0);
-        if groups > 0 {
+        if bins > 0 {
+            for (j, (v, nrm)) in self
+                .vectors
+                .chunks_exact_mut(2 * bins)
+                .zip(self.norms.chunks_exact_mut(bins))
+                .enumerate()
+            {
+                dequantize(cand.descriptor(j), cand.scales[j], v, nrm);
+            }
+        }
+        // The stored group sums, each of the three blocks padded with zeros (empty groups,
+        // which add 0 to the bound) to a multiple of the bound's lanes.
+        let (stored, padded) = (cand.group_count(), cand.padded_groups());
+        self.groups.clear();
+        self.groups.resize(cand.n * 3 * padded, 0.0);
+        if stored > 0 {
             for ((out, packed), &scale) in self
                 .groups
-                .chunks_exact_mut(groups)
-                .zip(cand.group_sums.chunks_exact(groups))
+                .chunks_exact_mut(3 * padded)
+                .zip(cand.group_sums.chunks_exact(3 * stored))
                 .zip(&cand.scales)
             {
-                for (o, &q) in out.iter_mut().zip(packed) {
-                    *o = f32::from(q) * scale;
+                for (out, packed) in out
+                    .chunks_exact_mut(padded)
+                    .zip(packed.chunks_exact(stored))
+                {
+                    for (o, &q) in out.iter_mut().zip(packed) {
+                        *o = f32::from(q) * scale;
+                    }
                 }
             }
         }
@@ -119,7 +138,9 @@ impl PruneScratch {
 /// bound is below the best distance found so far. `scratch` holds `cand` unpacked
 /// ([`PruneScratch::unpack`]), so the distance is the one to
 /// [`PackedShapeContexts::unpack_into`]'s copy. (Converting the packed values inside eq. 11
-/// itself measured no faster than unpacking each descriptor once.)
+/// itself measured no faster than unpacking each descriptor once.) Always inlined, so that
+/// [`candidate_mins`]'s AVX2 build covers it.
+#[inline(always)]
 fn min_cost_to(
     q: &Representative<'_>,
     cand: &PackedShapeContexts,
@@ -134,7 +155,6 @@ fn min_cost_to(
     let PruneScratch {
         vectors,
         norms,
-        unpacked,
         groups: group_sums,
         bounds,
     } = scratch;
@@ -151,25 +171,55 @@ fn min_cost_to(
         }
         bounds.push(lb);
     }
-    let mut exact = |j: usize| {
-        let (v, nrm) = (
-            &mut vectors[j * 2 * bins..(j + 1) * 2 * bins],
-            &mut norms[j * bins..(j + 1) * bins],
-        );
-        if !unpacked[j] {
-            dequantize(cand.descriptor(j), cand.scales[j], v, nrm);
-            unpacked[j] = true;
-        }
-        descriptor_cost(q.data, q.norms, v, nrm)
-    };
-    best = exact(first);
+    best = cost_to_unpacked(q, vectors, norms, bins, first);
     for (j, &lb) in bounds.iter().enumerate() {
         if lb < best && j != first {
-            let d = exact(j);
+            let d = cost_to_unpacked(q, vectors, norms, bins, j);
             best = if d < best { d } else { best };
         }
     }
     best
+}
+
+/// Eq. (11) between `q` and descriptor `j` of an unpacked candidate (`bins` bins each).
+#[inline(always)]
+fn cost_to_unpacked(
+    q: &Representative<'_>,
+    vectors: &[f32],
+    norms: &[f32],
+    bins: usize,
+    j: usize,
+) -> f32 {
+    descriptor_cost(
+        q.data,
+        q.norms,
+        &vectors[j * 2 * bins..(j + 1) * 2 * bins],
+        &norms[j * bins..(j + 1) * bins],
+    )
+}
+
+/// `row[u]` = [`min_cost_to`] of representative `u` and `cand` (unpacked into `scratch`).
+#[inline(always)]
+fn candidate_mins_kernel(
+    reps: &[Representative<'_>],
+    cand: &PackedShapeContexts,
+    scratch: &mut PruneScratch,
+    row: &mut [f32],
+) {
+    scratch.unpack(cand);
+    for (m, q) in row.iter_mut().zip(reps) {
+        *m = min_cost_to(q, cand, scratch);
+    }
+}
+
+avx2_dispatch! {
+    /// [`candidate_mins_kernel`], with AVX2 where the CPU has it.
+    fn candidate_mins(
+        reps: &[Representative<'_>],
+        cand: &PackedShapeContexts,
+        scratch: &mut PruneScratch,
+        row: &mut [f32],
+    ) = candidate_mins_kernel;
 }
 
 /// Ranks `candidates` by their representative-shape-context distance to `query` and writes the
@@ -262,10 +312,7 @@ where
     let mut mins = vec![0.0f32; candidates.len() * r];
     let fill = |scratch: &mut PruneScratch, c: &C, row: &mut [f32]| {
         let c = c.borrow();
-        scratch.unpack(c);
-        for (m, q) in row.iter_mut().zip(&reps) {
-            *m = min_cost_to(q, c, scratch);
-        }
+        candidate_mins(&reps, c, scratch, row);
     };
     #[cfg(feature = "rayon")]
     mins.par_chunks_mut(r)
