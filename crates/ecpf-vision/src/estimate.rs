@@ -468,13 +468,29 @@ impl ExemplarMatcher {
         params.validate()?;
         let shapemes = if params.prefilter > 0 && params.prefilter < set.len() {
             let codebook = ShapemeCodebook::train(set.contexts(), params.shapemes, SHAPEME_SEED)?;
+            let one = |unpacked: &mut ShapeContexts, contexts: &PackedShapeContexts| {
+                contexts.unpack_into(unpacked);
+                let mut h = Vec::new();
+                codebook.histogram_into(unpacked, &mut h).map(|()| h)
+            };
+            // In parallel over exemplars where rayon is on; the first error in the set's order.
+            #[cfg(feature = "rayon")]
+            let each: Vec<Result<Vec<f32>>> = set
+                .contexts()
+                .par_iter()
+                .map_init(ShapeContexts::new, one)
+                .collect();
+            #[cfg(not(feature = "rayon"))]
+            let each: Vec<Result<Vec<f32>>> = {
+                let mut unpacked = ShapeContexts::new();
+                set.contexts()
+                    .iter()
+                    .map(|c| one(&mut unpacked, c))
+                    .collect()
+            };
             let mut histograms = Vec::with_capacity(set.len() * codebook.len());
-            let mut h = Vec::new();
-            let mut unpacked = ShapeContexts::new();
-            for contexts in set.contexts() {
-                contexts.unpack_into(&mut unpacked);
-                codebook.histogram_into(&unpacked, &mut h)?;
-                histograms.extend_from_slice(&h);
+            for h in each {
+                histograms.extend_from_slice(&h?);
             }
             Some(ShapemeIndex {
                 codebook,

@@ -106,18 +106,28 @@ impl ExemplarSet {
     /// A set from exemplars; computes every exemplar's shape contexts with `params`.
     pub fn new(params: ShapeContextParams, exemplars: Vec<Exemplar>) -> Result<Self> {
         params.validate()?;
-        let mut scratch = ShapeContextScratch::default();
-        let mut contexts = Vec::with_capacity(exemplars.len());
-        let mut sc = ShapeContexts::new();
-        for e in &exemplars {
-            if e.points.is_empty() {
-                return Err(VisionError::Empty {
-                    what: "exemplar points",
-                });
-            }
-            ShapeContexts::compute_into(&e.points, &params, &mut scratch, &mut sc)?;
-            contexts.push(PackedShapeContexts::pack(&sc));
+        if exemplars.iter().any(|e| e.points.is_empty()) {
+            return Err(VisionError::Empty {
+                what: "exemplar points",
+            });
         }
+        let one = |(scratch, sc): &mut (ShapeContextScratch, ShapeContexts), e: &Exemplar| {
+            ShapeContexts::compute_into(&e.points, &params, scratch, sc)
+                .map(|()| PackedShapeContexts::pack(sc))
+        };
+        let init = || (ShapeContextScratch::default(), ShapeContexts::new());
+        // In parallel over exemplars where rayon is on; the first error in the set's order.
+        #[cfg(feature = "rayon")]
+        let contexts: Vec<Result<PackedShapeContexts>> = {
+            use rayon::prelude::*;
+            exemplars.par_iter().map_init(init, one).collect()
+        };
+        #[cfg(not(feature = "rayon"))]
+        let contexts: Vec<Result<PackedShapeContexts>> = {
+            let mut buffers = init();
+            exemplars.iter().map(|e| one(&mut buffers, e)).collect()
+        };
+        let contexts = contexts.into_iter().collect::<Result<Vec<_>>>()?;
         Ok(Self {
             params,
             exemplars,

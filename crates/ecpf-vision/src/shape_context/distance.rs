@@ -93,13 +93,13 @@ pub fn descriptor_distance(
 pub fn cost_matrix_into(a: &ShapeContexts, b: &ShapeContexts, out: &mut Vec<f64>) -> Result<()> {
     out.clear();
     a.check_compatible(b, "shape context bins")?;
-    let (n, m, bins) = (a.len(), b.len(), a.bins());
+    let (n, m) = (a.len(), b.len());
     if n == 0 || m == 0 {
         return Ok(());
     }
     out.resize(n * m, 0.0);
     #[cfg(feature = "rayon")]
-    if n * m * bins >= PAR_MIN_COST_WORK {
+    if n * m * a.bins() >= PAR_MIN_COST_WORK {
         out.par_chunks_mut(m)
             .enumerate()
             .for_each(|(i, row)| cost_row(a, b, i, row));
