@@ -173,10 +173,18 @@ fn morph(buf: &mut [u8], tmp: &mut Vec<u8>, w: usize, h: usize, r: u32, op: Morp
 
 /// `dst = min` (erode) or `max` (dilate) of `src` over each pixel and its in-image 4-neighbours.
 fn cross_step(src: &[u8], dst: &mut [u8], w: usize, h: usize, op: Morph) {
-    let f = match op {
-        Morph::Erode => u8::min,
-        Morph::Dilate => u8::max,
-    };
+    // One instance per operation, so that `f` is always a direct, inlined call: through a
+    // function pointer (a `match` yielding `u8::min` or `u8::max`) it was a call per pixel
+    // whenever this function happened not to be inlined, which measured 30 % of a folder
+    // take's run time in one build and nothing in the next.
+    match op {
+        Morph::Erode => cross_step_with(src, dst, w, h, u8::min),
+        Morph::Dilate => cross_step_with(src, dst, w, h, u8::max),
+    }
+}
+
+/// [`cross_step`] with the operation `f`.
+fn cross_step_with(src: &[u8], dst: &mut [u8], w: usize, h: usize, f: impl Fn(u8, u8) -> u8) {
     for y in 0..h {
         let row = &src[y * w..(y + 1) * w];
         let up = if y > 0 { &src[(y - 1) * w..y * w] } else { row };
