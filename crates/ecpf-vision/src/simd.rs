@@ -6,8 +6,8 @@
 //! there the auto-vectoriser may use 256-bit registers for the fixed-lane loops (eq. 11 and
 //! its lower bound). FMA is not enabled, and Rust never contracts a multiply and an add on
 //! its own, so every lane does the same IEEE operations in the same order: results are
-//! bit-identical with and without AVX2, which the tests below and the determinism digests
-//! check.
+//! bit-identical with and without AVX2, which a unit test of eq. (11)'s two builds checks
+//! (`shape_context::distance`).
 
 /// `avx2_dispatch!(fn name(arg: Type, …) -> Ret = kernel;)` defines `fn name` that calls
 /// `kernel(arg, …)`, through an AVX2 build of it where the CPU supports AVX2. `kernel` must be

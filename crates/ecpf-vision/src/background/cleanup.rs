@@ -175,8 +175,8 @@ fn morph(buf: &mut [u8], tmp: &mut Vec<u8>, w: usize, h: usize, r: u32, op: Morp
 fn cross_step(src: &[u8], dst: &mut [u8], w: usize, h: usize, op: Morph) {
     // One instance per operation, so that `f` is always a direct, inlined call: through a
     // function pointer (a `match` yielding `u8::min` or `u8::max`) it was a call per pixel
-    // whenever this function happened not to be inlined, which measured 30 % of a folder
-    // take's run time in one build and nothing in the next.
+    // whenever this function happened not to be inlined: 30 % of a folder take's CPU time in
+    // one build, nothing in the next.
     match op {
         Morph::Erode => cross_step_with(src, dst, w, h, u8::min),
         Morph::Dilate => cross_step_with(src, dst, w, h, u8::max),
