@@ -54,6 +54,7 @@ use image::GrayImage;
 
 use crate::error::{Result, VisionError};
 use crate::raster::{Cylinder, body_cylinders, contour_lines};
+use crate::simd::avx2_dispatch;
 use extent::extend_by_caps;
 use observation::SampleGrid;
 use occlusion::{Occluder, hidden};
@@ -140,48 +141,56 @@ struct Capsule {
 
 impl Capsule {
     /// Marks in `covered` the foreground cells of `grid` inside the capsule, scanning only
-    /// the cells of its bounding box.
+    /// the cells of its bounding box ([`cover_capsule`]: with AVX2 where the CPU has it).
     fn cover(&self, grid: &SampleGrid, covered: &mut [bool]) {
-        let step = grid.step as f32;
-        let r = self.radius_px;
-        let (c0, c1, r0, r1) = grid.bounds;
-        let lo = |v: f32, min: usize| ((v / step).ceil().max(0.0) as usize).max(min);
-        let hi = |v: f32, max: usize| {
-            if v < 0.0 {
-                None
-            } else {
-                Some(((v / step).floor() as usize).min(max))
-            }
-        };
-        let (Some(j1), Some(i1)) = (
-            hi(self.a[0].max(self.b[0]) + r, c1),
-            hi(self.a[1].max(self.b[1]) + r, r1),
-        ) else {
-            return;
-        };
-        let j0 = lo(self.a[0].min(self.b[0]) - r, c0);
-        let i0 = lo(self.a[1].min(self.b[1]) - r, r0);
-        let ab = [self.b[0] - self.a[0], self.b[1] - self.a[1]];
-        let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-        let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
-        let r2 = r * r;
-        for i in i0..=i1 {
-            let y = i as f32 * step - self.a[1];
-            let row = i * grid.cols;
-            for j in j0..=j1 {
-                let cell = row + j;
-                if !grid.foreground[cell] || covered[cell] {
-                    continue;
-                }
-                let x = j as f32 * step - self.a[0];
-                let t = ((x * ab[0] + y * ab[1]) * inv_len2).clamp(0.0, 1.0);
-                let (dx, dy) = (x - ab[0] * t, y - ab[1] * t);
-                if dx * dx + dy * dy <= r2 {
-                    covered[cell] = true;
-                }
-            }
+        cover_capsule(self, grid, covered);
+    }
+}
+
+/// [`Capsule::cover`]'s work. Branch-free over a row's cells (`covered |= foreground && inside`,
+/// the same cells as testing only the uncovered foreground ones), so that it vectorises.
+#[inline(always)]
+fn cover_kernel(capsule: &Capsule, grid: &SampleGrid, covered: &mut [bool]) {
+    let step = grid.step as f32;
+    let r = capsule.radius_px;
+    let (c0, c1, r0, r1) = grid.bounds;
+    let lo = |v: f32, min: usize| ((v / step).ceil().max(0.0) as usize).max(min);
+    let hi = |v: f32, max: usize| {
+        if v < 0.0 {
+            None
+        } else {
+            Some(((v / step).floor() as usize).min(max))
+        }
+    };
+    let (a, b) = (capsule.a, capsule.b);
+    let (Some(j1), Some(i1)) = (hi(a[0].max(b[0]) + r, c1), hi(a[1].max(b[1]) + r, r1)) else {
+        return;
+    };
+    let j0 = lo(a[0].min(b[0]) - r, c0);
+    let i0 = lo(a[1].min(b[1]) - r, r0);
+    if j0 > j1 {
+        return;
+    }
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+    let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
+    let r2 = r * r;
+    for i in i0..=i1 {
+        let y = i as f32 * step - a[1];
+        let cells = i * grid.cols + j0..=i * grid.cols + j1;
+        let foreground = &grid.foreground[cells.clone()];
+        for (k, (c, &f)) in covered[cells].iter_mut().zip(foreground).enumerate() {
+            let x = (j0 + k) as f32 * step - a[0];
+            let t = ((x * ab[0] + y * ab[1]) * inv_len2).clamp(0.0, 1.0);
+            let (dx, dy) = (x - ab[0] * t, y - ab[1] * t);
+            *c |= f & (dx * dx + dy * dy <= r2);
         }
     }
+}
+
+avx2_dispatch! {
+    /// [`cover_kernel`], with AVX2 where the CPU has it.
+    fn cover_capsule(capsule: &Capsule, grid: &SampleGrid, covered: &mut [bool]) = cover_kernel;
 }
 /// Reusable buffers of one likelihood evaluation (the uncovered term's coverage grid).
 #[derive(Debug, Clone, Default)]
@@ -504,5 +513,87 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
     ) -> Real {
         self.terms_with(state, views, scratch)
             .log_likelihood(&self.params)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::{GrayImage, Luma};
+
+    /// The point-to-segment distance test of every foreground cell, done plainly in `f64`.
+    fn covered_plainly(c: &Capsule, grid: &SampleGrid, cell: usize) -> bool {
+        let step = f64::from(grid.step);
+        let (x, y) = (
+            (cell % grid.cols) as f64 * step,
+            (cell / grid.cols) as f64 * step,
+        );
+        let (ax, ay) = (f64::from(c.a[0]), f64::from(c.a[1]));
+        let (bx, by) = (f64::from(c.b[0]), f64::from(c.b[1]));
+        let (abx, aby) = (bx - ax, by - ay);
+        let len2 = abx * abx + aby * aby;
+        let t = if len2 > 0.0 {
+            (((x - ax) * abx + (y - ay) * aby) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (dx, dy) = (x - ax - abx * t, y - ay - aby * t);
+        (dx * dx + dy * dy).sqrt() <= f64::from(c.radius_px)
+    }
+
+    /// Capsules of every slant, partly outside the image and degenerate (a = b), mark the
+    /// foreground cells within their radius and no others: the branch-free, vectorised scan
+    /// agrees with a plain test of each cell, away from the rounding of cells on the rim.
+    #[test]
+    fn a_capsule_covers_the_foreground_cells_within_its_radius() {
+        let (w, h) = (97u32, 71u32);
+        let mut mask = GrayImage::new(w, h);
+        for (x, y, p) in mask.enumerate_pixels_mut() {
+            if (x * 7 + y * 3) % 5 != 0 && x > 4 {
+                *p = Luma([255]);
+            }
+        }
+        let edges = crate::EdgeMap::new(w as usize, h as usize);
+        let view = ViewObservation::new(edges, Some(mask), 4).unwrap();
+        let grid = &view.grid;
+        let capsules = [
+            Capsule {
+                a: [10.0, 10.0],
+                b: [80.0, 60.0],
+                radius_px: 6.5,
+            },
+            Capsule {
+                a: [50.0, -20.0],
+                b: [50.0, 40.0],
+                radius_px: 9.0,
+            },
+            Capsule {
+                a: [-30.0, 35.0],
+                b: [120.0, 30.0],
+                radius_px: 3.2,
+            },
+            Capsule {
+                a: [40.0, 40.0],
+                b: [40.0, 40.0],
+                radius_px: 11.0,
+            },
+            Capsule {
+                a: [90.0, 5.0],
+                b: [20.0, 66.0],
+                radius_px: 0.5,
+            },
+        ];
+        let mut covered = vec![false; grid.foreground.len()];
+        for c in &capsules {
+            c.cover(grid, &mut covered);
+        }
+        let mut inside = 0;
+        for (cell, (&got, &foreground)) in covered.iter().zip(&grid.foreground).enumerate() {
+            let plain = foreground && capsules.iter().any(|c| covered_plainly(c, grid, cell));
+            // Cells within 1e-3 px of a rim may round either way; there are none here.
+            assert_eq!(got, plain, "cell {cell}");
+            inside += usize::from(plain);
+        }
+        assert!(inside > 50, "{inside} cells covered");
     }
 }
