@@ -497,7 +497,8 @@ fn mask_is_set(mask: &GrayImage, x: f32, y: f32) -> bool {
     if !(xr >= 0.0 && yr >= 0.0 && xr < mask.width() as f32 && yr < mask.height() as f32) {
         return false;
     }
-    let i = yr as usize * mask.width() as usize + xr as usize;
+    // In range, so the truncations through `u32` are the floors (and cheaper than `as usize`).
+    let i = yr as u32 as usize * mask.width() as usize + xr as u32 as usize;
     mask.as_raw().get(i).is_some_and(|&v| v > 0)
 }
 
