@@ -108,8 +108,8 @@ impl PruneScratch {
         }
         // The stored group sums, each of the three blocks padded with zeros (empty groups,
         // which add 0 to the bound) to a multiple of the bound's lanes.
+        // Every entry is written (the padding with 0), so the buffer is not cleared first.
         let (stored, padded) = (cand.group_count(), cand.padded_groups());
-        self.groups.clear();
         self.groups.resize(cand.n * 3 * padded, 0.0);
         if stored > 0 {
             for ((out, packed), &scale) in self
@@ -122,9 +122,11 @@ impl PruneScratch {
                     .chunks_exact_mut(padded)
                     .zip(packed.chunks_exact(stored))
                 {
-                    for (o, &q) in out.iter_mut().zip(packed) {
+                    let (values, padding) = out.split_at_mut(stored);
+                    for (o, &q) in values.iter_mut().zip(packed) {
                         *o = f32::from(q) * scale;
                     }
+                    padding.fill(0.0);
                 }
             }
         }
