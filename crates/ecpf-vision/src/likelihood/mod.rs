@@ -56,7 +56,7 @@ use crate::error::{Result, VisionError};
 use crate::raster::{Cylinder, body_cylinders, contour_lines};
 use crate::simd::avx2_dispatch;
 use extent::extend_by_caps;
-use observation::SampleGrid;
+use observation::{GRID_LANES, SampleGrid};
 use occlusion::{Occluder, hidden};
 use pinhole::Pinhole;
 
@@ -175,15 +175,27 @@ fn cover_kernel(capsule: &Capsule, grid: &SampleGrid, covered: &mut [bool]) {
     let len2 = ab[0] * ab[0] + ab[1] * ab[1];
     let inv_len2 = if len2 > 0.0 { 1.0 / len2 } else { 0.0 };
     let r2 = r * r;
+    // Whole lane groups from the one holding `j0`: cells past the box are outside the capsule
+    // (the rows are padded to whole groups, so a group never runs into the next row).
+    let lanes: [f32; GRID_LANES] = std::array::from_fn(|k| k as f32);
+    let g0 = j0 - j0 % GRID_LANES;
     for i in i0..=i1 {
         let y = i as f32 * step - a[1];
-        let cells = i * grid.cols + j0..=i * grid.cols + j1;
-        let foreground = &grid.foreground[cells.clone()];
-        for (k, (c, &f)) in covered[cells].iter_mut().zip(foreground).enumerate() {
-            let x = (j0 + k) as f32 * step - a[0];
-            let t = ((x * ab[0] + y * ab[1]) * inv_len2).clamp(0.0, 1.0);
-            let (dx, dy) = (x - ab[0] * t, y - ab[1] * t);
-            *c |= f & (dx * dx + dy * dy <= r2);
+        let row = i * grid.cols;
+        for g in (g0..=j1).step_by(GRID_LANES) {
+            let cells = row + g..row + g + GRID_LANES;
+            let (Some(foreground), Some(covered)) =
+                (grid.foreground.get(cells.clone()), covered.get_mut(cells))
+            else {
+                return;
+            };
+            let g = g as f32;
+            for ((c, &f), &k) in covered.iter_mut().zip(foreground).zip(&lanes) {
+                let x = (g + k) * step - a[0];
+                let t = ((x * ab[0] + y * ab[1]) * inv_len2).clamp(0.0, 1.0);
+                let (dx, dy) = (x - ab[0] * t, y - ab[1] * t);
+                *c |= f & (dx * dx + dy * dy <= r2);
+            }
         }
     }
 }
@@ -192,10 +204,19 @@ avx2_dispatch! {
     /// [`cover_kernel`], with AVX2 where the CPU has it.
     fn cover_capsule(capsule: &Capsule, grid: &SampleGrid, covered: &mut [bool]) = cover_kernel;
 }
-/// Reusable buffers of one likelihood evaluation (the uncovered term's coverage grid).
+/// Reusable buffers of one likelihood evaluation: the uncovered term's coverage grid and one
+/// camera's edge and silhouette samples (normalised image coordinates, then pixels).
 #[derive(Debug, Clone, Default)]
 pub struct LikelihoodScratch {
     covered: Vec<bool>,
+    edge_samples: Vec<[f32; 2]>,
+    silhouette_samples: Vec<[f32; 2]>,
+}
+
+avx2_dispatch! {
+    /// Moves `points` from normalised image coordinates to pixels through `pinhole`
+    /// ([`Pinhole::pixel`] of each), with AVX2 where the CPU has it.
+    fn pixels(pinhole: &Pinhole, points: &mut [[f32; 2]]) = Pinhole::pixels_kernel;
 }
 impl ImageLikelihood {
     /// A likelihood for `cameras` (at least one) with `params`.
@@ -325,6 +346,8 @@ impl ImageLikelihood {
         let mut model_extent = PixelExtent::EMPTY;
         let uncovered_term =
             mask.is_some() && p.uncovered_weight > 0.0 && !view.grid.cells.is_empty();
+        scratch.edge_samples.clear();
+        scratch.silhouette_samples.clear();
         let mut occluders = [Occluder::default(); ecpf_core::SEGMENT_COUNT];
         if p.self_occlusion {
             for (o, cylinder) in occluders.iter_mut().zip(cylinders) {
@@ -417,13 +440,10 @@ impl ImageLikelihood {
                     if p.self_occlusion && hidden(&occluders, index, u, z[0] + z_step * t) {
                         continue;
                     }
-                    let (x, y) = pinhole.pixel(u[0], u[1]);
-                    let miss = 1.0 - view.edges.sample(x, y);
-                    sums.edge += miss * miss;
-                    sums.edge_n += 1;
+                    scratch.edge_samples.push(u);
                 }
             }
-            if let Some(mask) = mask {
+            if mask.is_some() {
                 let [a0, a1, b0, b1] = [ends[4], ends[5], ends[6], ends[7]];
                 for i in 0..n_along {
                     let s = (i as f32 + 0.5) / n_along as f32;
@@ -431,12 +451,27 @@ impl ImageLikelihood {
                     let hi = [a1[0] + (b1[0] - a1[0]) * s, a1[1] + (b1[1] - a1[1]) * s];
                     for j in 0..n_across {
                         let c = (j as f32 + 0.5) / n_across as f32;
-                        let (x, y) =
-                            pinhole.pixel(lo[0] + (hi[0] - lo[0]) * c, lo[1] + (hi[1] - lo[1]) * c);
-                        sums.sil_miss += u32::from(!mask_is_set(mask, x, y));
+                        scratch
+                            .silhouette_samples
+                            .push([lo[0] + (hi[0] - lo[0]) * c, lo[1] + (hi[1] - lo[1]) * c]);
                     }
                 }
                 sums.sil_n += n_along * n_across;
+            }
+        }
+        // The lookups, once every cylinder's samples are placed: the projection to pixels
+        // runs over whole buffers (vectorised), and the sums are taken in the same order as
+        // sample by sample.
+        pixels(&pinhole, &mut scratch.edge_samples);
+        sums.edge_n += scratch.edge_samples.len();
+        for &[x, y] in &scratch.edge_samples {
+            let miss = 1.0 - view.edges.sample(x, y);
+            sums.edge += miss * miss;
+        }
+        pixels(&pinhole, &mut scratch.silhouette_samples);
+        if let Some(mask) = mask {
+            for &[x, y] in &scratch.silhouette_samples {
+                sums.sil_miss += u32::from(!mask_is_set(mask, x, y));
             }
         }
         let mut terms = LikelihoodTerms {

@@ -25,8 +25,13 @@ pub struct ViewObservation {
     pub(super) extent: Option<SilhouetteExtent>,
 }
 
-/// Foreground samples on the grid `(j · step, i · step)`: which cells are foreground, their
-/// bounding box in cells, and their indices.
+/// How many cells the uncovered term's capsule scan tests at once; [`SampleGrid`]'s rows are
+/// padded to a multiple of it.
+pub(super) const GRID_LANES: usize = 8;
+
+/// Foreground samples on the grid `(j · step, i · step)`: which cells are foreground (rows of
+/// `cols` cells, padded with background to a multiple of [`GRID_LANES`]), their bounding box
+/// in cells, and their indices.
 #[derive(Debug, Clone, Default)]
 pub(super) struct SampleGrid {
     pub(super) step: u32,
@@ -53,7 +58,8 @@ impl ViewObservation {
             }
             let step = sample_step_px.max(1);
             grid.step = step;
-            grid.cols = mask.width().div_ceil(step) as usize;
+            // Rows padded to whole lane groups of the capsule scan (the padding is background).
+            grid.cols = (mask.width().div_ceil(step) as usize).next_multiple_of(GRID_LANES);
             grid.rows = mask.height().div_ceil(step) as usize;
             grid.foreground = vec![false; grid.cols * grid.rows];
             let (mut c0, mut c1, mut r0, mut r1) = (usize::MAX, 0, usize::MAX, 0);
