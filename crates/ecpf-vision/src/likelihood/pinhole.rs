@@ -67,27 +67,19 @@ impl Pinhole {
         }
     }
 
-    /// [`Pinhole::pixel`] of each point, in place; the lens test is made once, so that the
-    /// loops vectorise (the likelihood's `pixels` calls it through an AVX2 build).
+    /// [`Pinhole::pixel`] of each point, in place, for the likelihood's `pixels` (which calls it
+    /// through an AVX2 build). The lens test is loop-invariant, so the compiler takes it out of
+    /// the loop and vectorises each branch.
     #[inline(always)]
     pub(super) fn pixels_kernel(&self, points: &mut [[f32; 2]]) {
-        match &self.distortion {
-            None => {
-                for p in points {
-                    *p = [self.fx * p[0] + self.cx, self.fy * p[1] + self.cy];
-                }
-            }
-            Some(d) => {
-                for p in points {
-                    let (xd, yd) = d.distort(Real::from(p[0]), Real::from(p[1]));
-                    *p = [self.fx * xd as f32 + self.cx, self.fy * yd as f32 + self.cy];
-                }
-            }
+        for p in points {
+            let (x, y) = self.pixel(p[0], p[1]);
+            *p = [x, y];
         }
     }
 
     /// The pixel of normalised image coordinates (distorted when the lens is).
-    #[inline]
+    #[inline(always)]
     pub(super) fn pixel(&self, x: f32, y: f32) -> (f32, f32) {
         let (x, y) = match &self.distortion {
             None => (x, y),
