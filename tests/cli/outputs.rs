@@ -506,6 +506,11 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
             "joint_trust",
         ),
         (
+            "speed.toml",
+            "[tracker]\nmax_joint_speed_m_s = -5.0\n",
+            "max_joint_speed_m_s",
+        ),
+        (
             "temperature.toml",
             "[tracker]\ncandidate_temperature = -1.0\n",
             "candidate_temperature",

@@ -86,6 +86,16 @@ pub struct TrackerConfig {
     ///
     /// [`ConditionalTransition::with_exemplar_gain`]: ecpf_core::ConditionalTransition::with_exemplar_gain
     pub joint_trust: Real,
+    /// The fastest, m/s, that EC-PF's drift may move any joint (0: no limit). Where the drift,
+    /// added to the last estimate, would move a joint farther than this over the time since the
+    /// last frame, the whole drift is scaled down to that distance; the particles' noise and
+    /// their weights are left as they are. A wrong match (an arm read left for right, a depth
+    /// read off a foot on a step) then moves the cloud a few centimetres a frame instead of
+    /// tens, while a right one is followed over a few frames. The default, 5 m/s, is a limb's
+    /// speed in brisk everyday motion: it also slows the track of a runner's feet or a kick, so
+    /// raise it (10) or turn it off for fast motion. The figures that chose it are in
+    /// `docs/EXPERIMENTS.md` ("A speed limit on the exemplar's drift").
+    pub max_joint_speed_m_s: Real,
     /// Temperature `T >= 0` of the likelihood weights `exp(log L / T)` with which EC-PF
     /// averages the exemplar estimator's candidates into `x̂_matched,t` (see the tracker
     /// module's docs); 0 takes the most likely candidate alone, and a large `T` weighs them
@@ -188,6 +198,7 @@ impl Default for TrackerConfig {
             lost_log_likelihood: -40.0,
             translation_trust: 0.3,
             joint_trust: 0.3,
+            max_joint_speed_m_s: 5.0,
             candidate_temperature: 3.0,
             trust_interval_s: 1.0 / 60.0,
             travel: TravelConfig::default(),
@@ -274,6 +285,13 @@ impl TrackerConfig {
                 "trust_interval_s",
                 self.trust_interval_s.to_string(),
                 "a frame interval > 0 s",
+            );
+        }
+        if !(self.max_joint_speed_m_s.is_finite() && self.max_joint_speed_m_s >= 0.0) {
+            return invalid(
+                "max_joint_speed_m_s",
+                self.max_joint_speed_m_s.to_string(),
+                "a finite speed >= 0 m/s (0: no limit)",
             );
         }
         if !(self.candidate_temperature.is_finite() && self.candidate_temperature >= 0.0) {

@@ -20,10 +20,11 @@
 //! 3. Every particle moves by the [`ConditionalTransition`] built from `x̂_matched,t` and the
 //!    last estimates, with the share [`TrackerConfig::joint_trust`] of the exemplar's move of
 //!    the joint angles and [`TrackerConfig::translation_trust`] of its root move along camera
-//!    0's line of sight, and is weighted by the §4.3 [`ImageLikelihood`] over the cameras used,
-//!    whose heading prior is given the direction of travel of the last estimates and whose
-//!    joint-angle prior ([`crate::JointPriorParams`]) is learned from the exemplar set's poses
-//!    when the tracker is built.
+//!    0's line of sight, the whole drift scaled down where it would move a joint faster than
+//!    [`TrackerConfig::max_joint_speed_m_s`], and is weighted by the §4.3 [`ImageLikelihood`]
+//!    over the cameras used, whose heading prior is given the direction of travel of the last
+//!    estimates and whose joint-angle prior ([`crate::JointPriorParams`]) is learned from the
+//!    exemplar set's poses when the tracker is built.
 //! 4. The weighted mean is the estimate; resampling when `N_eff < N_T`.
 //!
 //! # Losing and finding the track
@@ -407,6 +408,16 @@ impl Tracker {
                             transition.drift[i] = *v;
                         }
                     }
+                    let max_joint_move_m =
+                        self.config.max_joint_speed_m_s * intervals * self.config.trust_interval_s;
+                    if max_joint_move_m > 0.0 {
+                        transition.drift *= Self::speed_limit_scale(
+                            &self.model,
+                            &self.previous,
+                            &transition.drift,
+                            max_joint_move_m,
+                        );
+                    }
                     pf.step(&transition, &self.likelihood, &self.views[..])
                 }
                 _ => {
@@ -472,6 +483,30 @@ impl Tracker {
             effective_sample_size: Some(report.effective_sample_size),
             times,
         })
+    }
+
+    /// The factor in `(0, 1]` by which `drift`, added to `previous` (the last estimate), moves
+    /// no joint farther than `max_joint_move_m` ([`TrackerConfig::max_joint_speed_m_s`]).
+    fn speed_limit_scale(
+        model: &BodyModel,
+        previous: &BodyState,
+        drift: &BodyState,
+        max_joint_move_m: Real,
+    ) -> Real {
+        let before = model.forward_kinematics(previous).joints_in_world;
+        let mut moved = previous + drift;
+        model.clamp(&mut moved);
+        let after = model.forward_kinematics(&moved).joints_in_world;
+        let farthest_m = before
+            .iter()
+            .zip(&after)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, Real::max);
+        if farthest_m > max_joint_move_m {
+            max_joint_move_m / farthest_m
+        } else {
+            1.0
+        }
     }
 
     /// The unit direction of the pelvis's travel on the floor up to the last estimate (see
@@ -590,5 +625,38 @@ mod tests {
         }
         // Across a long gap the exemplar's move is taken almost fully.
         assert!(Tracker::trust_over(0.3, 25.0) > 0.999);
+    }
+
+    #[test]
+    fn the_speed_limit_scales_the_drift_to_the_farthest_joint() {
+        let model = BodyModel::new(ecpf_core::BodyShape::default()).unwrap();
+        let mut previous = BodyState::zeros();
+        previous[dof::ROOT_Z] = 1.0;
+        // A root translation of 0.4 m moves every joint 0.4 m.
+        let mut drift = BodyState::zeros();
+        drift[dof::ROOT_X] = 0.4;
+        let scale = Tracker::speed_limit_scale(&model, &previous, &drift, 0.1);
+        assert!((scale - 0.25).abs() < 1e-9, "{scale}");
+        assert_eq!(
+            Tracker::speed_limit_scale(&model, &previous, &drift, 0.5),
+            1.0
+        );
+        // A joint angle moves the limb's end farther than its root: the limit binds on the
+        // farthest joint (here the wrist of a half-radian shoulder swing).
+        let mut swing = BodyState::zeros();
+        swing[dof::L_SHOULDER_FLEX] = 0.5;
+        let farthest = {
+            let a = model.forward_kinematics(&previous).joints_in_world;
+            let b = model
+                .forward_kinematics(&(previous + swing))
+                .joints_in_world;
+            a.iter()
+                .zip(&b)
+                .map(|(p, q)| (p - q).norm())
+                .fold(0.0, Real::max)
+        };
+        assert!(farthest > 0.05, "{farthest}");
+        let scale = Tracker::speed_limit_scale(&model, &previous, &swing, 0.05);
+        assert!((scale - 0.05 / farthest).abs() < 1e-9, "{scale}");
     }
 }
