@@ -507,8 +507,8 @@ fn config_prints_defaults_that_read_back_and_bad_files_are_refused() {
         ),
         (
             "speed.toml",
-            "[tracker]\nmax_joint_speed_m_s = -5.0\n",
-            "max_joint_speed_m_s",
+            "[tracker]\nmax_limb_speed_m_s = -5.0\n",
+            "max_limb_speed_m_s",
         ),
         (
             "temperature.toml",

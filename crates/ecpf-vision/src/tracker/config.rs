@@ -86,16 +86,21 @@ pub struct TrackerConfig {
     ///
     /// [`ConditionalTransition::with_exemplar_gain`]: ecpf_core::ConditionalTransition::with_exemplar_gain
     pub joint_trust: Real,
-    /// The fastest, m/s, that EC-PF's drift may move any joint (0: no limit). Where the drift,
-    /// added to the last estimate, would move a joint farther than this over the time since the
-    /// last frame, the whole drift is scaled down to that distance; the particles' noise and
-    /// their weights are left as they are. A wrong match (an arm read left for right, a depth
-    /// read off a foot on a step) then moves the cloud a few centimetres a frame instead of
-    /// tens, while a right one is followed over a few frames. The default, 5 m/s, is a limb's
-    /// speed in brisk everyday motion: it also slows the track of a runner's feet or a kick, so
-    /// raise it (10) or turn it off for fast motion. The figures that chose it are in
-    /// `docs/EXPERIMENTS.md` ("A speed limit on the exemplar's drift").
-    pub max_joint_speed_m_s: Real,
+    /// The fastest, m/s, that the root's part of EC-PF's drift (its six DOFs) may move any
+    /// joint (0: no limit). Where that part, added to the last estimate, would move a joint
+    /// farther than this over the time since the last frame, it is scaled down to that
+    /// distance; the joint angles' part is limited apart by
+    /// [`TrackerConfig::max_limb_speed_m_s`], and the particles' noise and weights are left as
+    /// they are. A wrong match (a distance read off a foot on a step, a body turned the wrong
+    /// way) then moves the cloud a few centimetres a frame instead of tens, while a right one
+    /// is followed over a few frames. 5 m/s is a brisk run.
+    pub max_root_speed_m_s: Real,
+    /// The fastest, m/s, that the joint angles' part of EC-PF's drift may move any joint
+    /// relative to the body (0: no limit), as [`TrackerConfig::max_root_speed_m_s`] for the
+    /// root: an arm read left for right is followed slowly. 10 m/s is about a runner's foot.
+    /// The figures that chose both are in `docs/EXPERIMENTS.md` ("A speed limit on the
+    /// exemplar's drift").
+    pub max_limb_speed_m_s: Real,
     /// Temperature `T >= 0` of the likelihood weights `exp(log L / T)` with which EC-PF
     /// averages the exemplar estimator's candidates into `x̂_matched,t` (see the tracker
     /// module's docs); 0 takes the most likely candidate alone, and a large `T` weighs them
@@ -198,7 +203,8 @@ impl Default for TrackerConfig {
             lost_log_likelihood: -40.0,
             translation_trust: 0.3,
             joint_trust: 0.3,
-            max_joint_speed_m_s: 5.0,
+            max_root_speed_m_s: 5.0,
+            max_limb_speed_m_s: 10.0,
             candidate_temperature: 3.0,
             trust_interval_s: 1.0 / 60.0,
             travel: TravelConfig::default(),
@@ -287,12 +293,17 @@ impl TrackerConfig {
                 "a frame interval > 0 s",
             );
         }
-        if !(self.max_joint_speed_m_s.is_finite() && self.max_joint_speed_m_s >= 0.0) {
-            return invalid(
-                "max_joint_speed_m_s",
-                self.max_joint_speed_m_s.to_string(),
-                "a finite speed >= 0 m/s (0: no limit)",
-            );
+        for (name, speed) in [
+            ("max_root_speed_m_s", self.max_root_speed_m_s),
+            ("max_limb_speed_m_s", self.max_limb_speed_m_s),
+        ] {
+            if !(speed.is_finite() && speed >= 0.0) {
+                return invalid(
+                    name,
+                    speed.to_string(),
+                    "a finite speed >= 0 m/s (0: no limit)",
+                );
+            }
         }
         if !(self.candidate_temperature.is_finite() && self.candidate_temperature >= 0.0) {
             return invalid(

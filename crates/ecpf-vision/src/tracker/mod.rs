@@ -20,8 +20,9 @@
 //! 3. Every particle moves by the [`ConditionalTransition`] built from `x̂_matched,t` and the
 //!    last estimates, with the share [`TrackerConfig::joint_trust`] of the exemplar's move of
 //!    the joint angles and [`TrackerConfig::translation_trust`] of its root move along camera
-//!    0's line of sight, the whole drift scaled down where it would move a joint faster than
-//!    [`TrackerConfig::max_joint_speed_m_s`], and is weighted by the §4.3 [`ImageLikelihood`]
+//!    0's line of sight, the root's and the joint angles' drift each scaled down where it would
+//!    move a joint faster than [`TrackerConfig::max_root_speed_m_s`] and
+//!    [`TrackerConfig::max_limb_speed_m_s`], and is weighted by the §4.3 [`ImageLikelihood`]
 //!    over the cameras used, whose heading prior is given the direction of travel of the last
 //!    estimates and whose joint-angle prior ([`crate::JointPriorParams`]) is learned from the
 //!    exemplar set's poses when the tracker is built.
@@ -408,16 +409,14 @@ impl Tracker {
                             transition.drift[i] = *v;
                         }
                     }
-                    let max_joint_move_m =
-                        self.config.max_joint_speed_m_s * intervals * self.config.trust_interval_s;
-                    if max_joint_move_m > 0.0 {
-                        transition.drift *= Self::speed_limit_scale(
-                            &self.model,
-                            &self.previous,
-                            &transition.drift,
-                            max_joint_move_m,
-                        );
-                    }
+                    let seconds = intervals * self.config.trust_interval_s;
+                    transition.drift = Self::speed_limited(
+                        &self.model,
+                        &self.previous,
+                        &transition.drift,
+                        self.config.max_root_speed_m_s * seconds,
+                        self.config.max_limb_speed_m_s * seconds,
+                    );
                     pf.step(&transition, &self.likelihood, &self.views[..])
                 }
                 _ => {
@@ -485,14 +484,35 @@ impl Tracker {
         })
     }
 
-    /// The factor in `(0, 1]` by which `drift`, added to `previous` (the last estimate), moves
-    /// no joint farther than `max_joint_move_m` ([`TrackerConfig::max_joint_speed_m_s`]).
+    /// `drift` with its root part (the first six DOFs) scaled so that, added to `previous` (the
+    /// last estimate) alone, it moves no joint farther than `max_root_move_m`, and its joint
+    /// angles scaled so that they alone move no joint farther than `max_limb_move_m`
+    /// ([`TrackerConfig::max_root_speed_m_s`], [`TrackerConfig::max_limb_speed_m_s`]; a limit
+    /// of 0 leaves that part as it is).
+    fn speed_limited(
+        model: &BodyModel,
+        previous: &BodyState,
+        drift: &BodyState,
+        max_root_move_m: Real,
+        max_limb_move_m: Real,
+    ) -> BodyState {
+        let root = BodyState::from_fn(|i, _| if i < dof::NECK_FLEX { drift[i] } else { 0.0 });
+        let limbs = drift - root;
+        root * Self::speed_limit_scale(model, previous, &root, max_root_move_m)
+            + limbs * Self::speed_limit_scale(model, previous, &limbs, max_limb_move_m)
+    }
+
+    /// The factor in `(0, 1]` by which `drift`, added to `previous`, moves no joint farther
+    /// than `max_joint_move_m` (1 for a limit of 0).
     fn speed_limit_scale(
         model: &BodyModel,
         previous: &BodyState,
         drift: &BodyState,
         max_joint_move_m: Real,
     ) -> Real {
+        if max_joint_move_m <= 0.0 {
+            return 1.0;
+        }
         let before = model.forward_kinematics(previous).joints_in_world;
         let mut moved = previous + drift;
         model.clamp(&mut moved);
@@ -628,7 +648,7 @@ mod tests {
     }
 
     #[test]
-    fn the_speed_limit_scales_the_drift_to_the_farthest_joint() {
+    fn the_speed_limits_scale_the_drift_to_the_farthest_joint() {
         let model = BodyModel::new(ecpf_core::BodyShape::default()).unwrap();
         let mut previous = BodyState::zeros();
         previous[dof::ROOT_Z] = 1.0;
@@ -658,5 +678,22 @@ mod tests {
         assert!(farthest > 0.05, "{farthest}");
         let scale = Tracker::speed_limit_scale(&model, &previous, &swing, 0.05);
         assert!((scale - 0.05 / farthest).abs() < 1e-9, "{scale}");
+        assert_eq!(
+            Tracker::speed_limit_scale(&model, &previous, &swing, 0.0),
+            1.0
+        );
+        // The root's and the joint angles' parts are limited each by its own bound.
+        let both = drift + swing;
+        let limited = Tracker::speed_limited(&model, &previous, &both, 0.1, 1.0);
+        assert!(
+            (limited - (drift * 0.25 + swing)).norm() < 1e-9,
+            "{limited:?}"
+        );
+        let limited = Tracker::speed_limited(&model, &previous, &both, 1.0, 0.05);
+        assert!((limited - (drift + swing * (0.05 / farthest))).norm() < 1e-9);
+        assert_eq!(
+            Tracker::speed_limited(&model, &previous, &both, 0.0, 0.0),
+            both
+        );
     }
 }
