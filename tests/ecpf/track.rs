@@ -590,10 +590,8 @@ fn an_oracle_hands_the_filter_the_true_parts_of_its_exemplar_estimate() {
         "the exemplar estimate alone is {:.0} mm off",
         plain.2
     );
-    // 51 against 73 mm on this take (51 against 89 before the drift's speed limit, which
-    // holds the plain run's wrong matches back but leaves the true estimate's moves alone).
     assert!(
-        all.0 < 0.8 * plain.0,
+        all.0 < 0.6 * plain.0,
         "the filter on the true estimate: {:.0} mm against {:.0}",
         all.0,
         plain.0
