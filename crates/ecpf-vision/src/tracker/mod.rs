@@ -498,22 +498,26 @@ impl Tracker {
     ) -> BodyState {
         let root = BodyState::from_fn(|i, _| if i < dof::NECK_FLEX { drift[i] } else { 0.0 });
         let limbs = drift - root;
-        root * Self::speed_limit_scale(model, previous, &root, max_root_move_m)
-            + limbs * Self::speed_limit_scale(model, previous, &limbs, max_limb_move_m)
+        if max_root_move_m <= 0.0 && max_limb_move_m <= 0.0 {
+            return root + limbs;
+        }
+        let before = model.forward_kinematics(previous).joints_in_world;
+        root * Self::speed_limit_scale(model, previous, &before, &root, max_root_move_m)
+            + limbs * Self::speed_limit_scale(model, previous, &before, &limbs, max_limb_move_m)
     }
 
-    /// The factor in `(0, 1]` by which `drift`, added to `previous`, moves no joint farther
-    /// than `max_joint_move_m` (1 for a limit of 0).
+    /// The factor in `(0, 1]` by which `drift`, added to `previous` (whose joints are
+    /// `before`), moves no joint farther than `max_joint_move_m` (1 for a limit of 0).
     fn speed_limit_scale(
         model: &BodyModel,
         previous: &BodyState,
+        before: &[Pt3; JOINT_COUNT],
         drift: &BodyState,
         max_joint_move_m: Real,
     ) -> Real {
         if max_joint_move_m <= 0.0 {
             return 1.0;
         }
-        let before = model.forward_kinematics(previous).joints_in_world;
         let mut moved = previous + drift;
         model.clamp(&mut moved);
         let after = model.forward_kinematics(&moved).joints_in_world;
@@ -652,13 +656,14 @@ mod tests {
         let model = BodyModel::new(ecpf_core::BodyShape::default()).unwrap();
         let mut previous = BodyState::zeros();
         previous[dof::ROOT_Z] = 1.0;
+        let before = model.forward_kinematics(&previous).joints_in_world;
         // A root translation of 0.4 m moves every joint 0.4 m.
         let mut drift = BodyState::zeros();
         drift[dof::ROOT_X] = 0.4;
-        let scale = Tracker::speed_limit_scale(&model, &previous, &drift, 0.1);
+        let scale = Tracker::speed_limit_scale(&model, &previous, &before, &drift, 0.1);
         assert!((scale - 0.25).abs() < 1e-9, "{scale}");
         assert_eq!(
-            Tracker::speed_limit_scale(&model, &previous, &drift, 0.5),
+            Tracker::speed_limit_scale(&model, &previous, &before, &drift, 0.5),
             1.0
         );
         // A joint angle moves the limb's end farther than its root: the limit binds on the
@@ -666,20 +671,20 @@ mod tests {
         let mut swing = BodyState::zeros();
         swing[dof::L_SHOULDER_FLEX] = 0.5;
         let farthest = {
-            let a = model.forward_kinematics(&previous).joints_in_world;
             let b = model
                 .forward_kinematics(&(previous + swing))
                 .joints_in_world;
-            a.iter()
+            before
+                .iter()
                 .zip(&b)
                 .map(|(p, q)| (p - q).norm())
                 .fold(0.0, Real::max)
         };
         assert!(farthest > 0.05, "{farthest}");
-        let scale = Tracker::speed_limit_scale(&model, &previous, &swing, 0.05);
+        let scale = Tracker::speed_limit_scale(&model, &previous, &before, &swing, 0.05);
         assert!((scale - 0.05 / farthest).abs() < 1e-9, "{scale}");
         assert_eq!(
-            Tracker::speed_limit_scale(&model, &previous, &swing, 0.0),
+            Tracker::speed_limit_scale(&model, &previous, &before, &swing, 0.0),
             1.0
         );
         // The root's and the joint angles' parts are limited each by its own bound.
