@@ -1503,6 +1503,22 @@ fn outputs_never_replace_inputs_or_files_ecpf_did_not_write() {
                     .to_vec()
             },
         ),
+        case(
+            "eval-quick-without-ecpf",
+            &["--filters pf", "--quick"],
+            |dir| {
+                [
+                    "eval",
+                    "--quick",
+                    "--filters",
+                    "pf",
+                    "--work",
+                    text(&dir.join("work")),
+                ]
+                .map(String::from)
+                .to_vec()
+            },
+        ),
         case("edges-output-is-the-input", &["is the input"], |dir| {
             let seq = write_base(dir);
             let image = frame(&seq, 1, 1);

@@ -284,6 +284,10 @@ pub(super) struct EvalArgs {
     /// Only EC-PF, started from the truth with the body given (a quick look).
     #[arg(long)]
     pub(super) quick: bool,
+    /// Only these filters' conditions (comma-separated: ecpf, pf, apf; default: all). With
+    /// `--quick`, only `ecpf` is allowed.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',', value_parser = ["ecpf", "pf", "apf"])]
+    pub(super) filters: Option<Vec<String>>,
     /// Where the takes' folders are written once and read from [default: the cache folder's
     /// `eval/`].
     #[arg(long, value_name = "DIR")]

@@ -11,7 +11,7 @@ use ecpf_vision::FilterKind;
 use super::args::EvalArgs;
 use super::failure::{BadInput, bad, output_error};
 use super::interrupt::stop_flag;
-use super::setup::{check_apart, default_cache_dir, load_exemplars};
+use super::setup::{check_apart, default_cache_dir, load_exemplars, parse_filter};
 
 pub(super) fn eval_command(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let stop = stop_flag();
@@ -39,6 +39,23 @@ pub(super) fn eval_command(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         }]
     } else {
         suite_conditions()
+    };
+    let conditions: Vec<Condition> = match &args.filters {
+        Some(names) => {
+            let wanted: Vec<FilterKind> = names.iter().map(|n| parse_filter(n)).collect();
+            let kept: Vec<Condition> = conditions
+                .into_iter()
+                .filter(|c| wanted.contains(&c.filter))
+                .collect();
+            if kept.is_empty() {
+                bail!(BadInput(anyhow::anyhow!(
+                    "--filters {}: none of these filters runs with --quick (only ecpf does)",
+                    names.join(",")
+                )));
+            }
+            kept
+        }
+        None => conditions,
     };
     let work = match &args.work {
         Some(dir) => dir.clone(),
