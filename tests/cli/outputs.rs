@@ -91,7 +91,7 @@ fn run_writes_every_output_and_they_read_back() {
         "root_aligned_mean_error_mm",
         "pelvis_depth_mean_abs_error_mm",
         "fps",
-        "fps_excluding_decode",
+        "tracking_fps",
         "seconds",
         "likelihood_evaluations_per_frame",
         "mean_effective_sample_size",

@@ -174,8 +174,10 @@ impl RunReport {
 pub struct Timing {
     /// Frames per second over the whole run (decoding included).
     pub fps: f64,
-    /// Frames per second, frame decoding excluded.
-    pub fps_excluding_decode: f64,
+    /// Frames per second of the tracker alone (observations, exemplar estimate, particles).
+    /// Decoding and silhouettes run beside it on the reader thread, so this is what the run
+    /// would reach were they free, and `fps` is lower only where they take longer.
+    pub tracking_fps: f64,
     /// Seconds per stage.
     pub seconds: ecpf::run::StageTimes,
     /// Wall-clock seconds of the run.
@@ -187,10 +189,9 @@ impl Timing {
     pub fn new(summary: &RunSummary, wall_s: f64) -> Self {
         let t = &summary.times;
         let frames = summary.frames as f64;
-        let without_decode = t.preprocess_s + t.track_s;
         Self {
             fps: frames / wall_s.max(1e-9),
-            fps_excluding_decode: frames / without_decode.max(1e-9),
+            tracking_fps: frames / t.track_s.max(1e-9),
             seconds: *t,
             wall_s,
         }

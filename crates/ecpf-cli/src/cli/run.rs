@@ -411,7 +411,7 @@ pub(super) fn print_report(report: &RunReport, timing: &Timing, take_cameras: us
         );
     }
     println!(
-        "speed: {:.1} frames/s ({:.1} s; {:.1} frames/s without frame decoding)",
-        timing.fps, timing.wall_s, timing.fps_excluding_decode
+        "speed: {:.1} frames/s ({:.1} s; the tracker alone {:.1} frames/s)",
+        timing.fps, timing.wall_s, timing.tracking_fps
     );
 }
