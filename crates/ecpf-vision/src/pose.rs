@@ -18,7 +18,7 @@
 //!   pelvis-to-ankle depth offset;
 //! - `s_perp` from the perpendicular torso/shoulder and torso/hip bones (§4.2.2).
 //!
-//! `s_ground` is used when it exists and agrees with `s_shape` within [`GROUND_AGREEMENT`]:
+//! `s_ground` (with its cut height from the frames, see below) is used when it exists and agrees with `s_shape` within [`GROUND_AGREEMENT`]:
 //! the floor fixes the distance to a few centimetres per pixel of ankle position, while a few
 //! per cent of error in the shape's size is tens of centimetres at 6 m. Otherwise `s_perp` is
 //! used when it agrees with `s_shape` within [`SCALE_AGREEMENT`], and `s_shape` when it does
@@ -26,6 +26,26 @@
 //! camera or the transferred joints are noisy. On the held-apart walk seed 2 (120 frames, the
 //! estimate alone), putting the floor first took the pelvis's mean error along the line of
 //! sight from 413 mm to 104 mm.
+//!
+//! # The height of the contact
+//!
+//! The floor cue needs the height over the floor of the image point it cuts. The exemplars are
+//! the paper's cylinders, whose legs end at the ankles, and the match carries an exemplar's
+//! ankle to the bottom of the frame's leg outline. On a render of such a body that is the
+//! ankle; on a person it is the shoe, between the sole and the ankle (on the evaluation suite
+//! the transferred lower ankle lands 6–11 px under the true one, `docs/EXPERIMENTS.md`). Cut
+//! at the ankle's height, that point puts a person too near; cut at the floor, it puts a
+//! cylinder body too far. So the height is read from the frames: each frame's chosen estimate
+//! gives the height at which its lower transferred ankle's ray meets the depth that the
+//! matched shape's size alone gives it ([`PoseEstimate::contact_height_m`]). That reading is
+//! noisy frame by frame (a few per cent of scale is tens of centimetres of height) and wrong
+//! in flight, but its median over the last [`CONTACT_WINDOW`] frames is steady, and the cue
+//! cuts there, kept between the floor and the standing ankle height
+//! ([`PoseEstimator::contact_cut_height_m`]; the standing height until
+//! [`CONTACT_MIN_READINGS`] frames have been read). On the built-in `walk` the median stays
+//! above the standing height, so the cut stays there (five-seed mean 61.0 mm with and
+//! without it); on the suite's hops it falls to 0–41 mm (hop-far 272 → 214 mm), and the suite
+//! went from 224.3 to 209.3 mm (mean of four particle seeds, `--init gt`).
 //!
 //! # Depths and the root
 //!
@@ -158,6 +178,54 @@ fn ground_scale(
         .fold((0.0, 0.0), |(s, w), (z, wz)| (s + z * wz, w + wz));
     let pelvis_z = sum / weight;
     (weight > 0.0 && pelvis_z > 0.0).then(|| 1.0 / pelvis_z)
+}
+
+/// Frames over which [`PoseEstimator`] calibrates the height at which the floor cue cuts the
+/// lower transferred ankle's ray (see the module docs, "The height of the contact"): the
+/// median of the last this many frames' readings.
+pub const CONTACT_WINDOW: usize = 150;
+
+/// Readings of the contact's height needed before the calibration replaces the body's standing
+/// ankle height.
+pub const CONTACT_MIN_READINGS: usize = 20;
+
+/// The floor cue's cut height from the frames' contact heights (`readings`, the last
+/// [`CONTACT_WINDOW`]): their median kept between the floor and `standing_m` (the body's
+/// standing ankle height), or `standing_m` while there are fewer than
+/// [`CONTACT_MIN_READINGS`].
+fn contact_cut_height(readings: impl Iterator<Item = Real>, standing_m: Real) -> Real {
+    let mut sorted: Vec<Real> = readings.filter(|h| h.is_finite()).collect();
+    if sorted.len() < CONTACT_MIN_READINGS {
+        return standing_m;
+    }
+    sorted.sort_by(Real::total_cmp);
+    let n = sorted.len();
+    let median = 0.5 * (sorted[(n - 1) / 2] + sorted[n / 2]);
+    median.clamp(0.0, standing_m.max(0.0))
+}
+
+/// The height over the floor at which the lower transferred ankle's viewing ray reaches the
+/// depth that the scale `s` (`1/Z` of the pelvis) gives that ankle, m: the height the floor cue
+/// would have to cut that ray at to agree with `s`. `None` when the pose has no lower ankle
+/// in front of the camera.
+fn contact_height_for_scale(
+    joints_px: &[Pt2; JOINT_COUNT],
+    relative_depth_m: &[Real; JOINT_COUNT],
+    ankle_height_above_lower_m: [Real; 2],
+    camera: &Camera,
+    s: Real,
+) -> Option<Real> {
+    use ecpf_core::Joint;
+    let ankle = if ankle_height_above_lower_m[0] <= ankle_height_above_lower_m[1] {
+        Joint::LAnkle
+    } else {
+        Joint::RAnkle
+    };
+    let ankle_z = 1.0 / s + relative_depth_m[ankle.index()];
+    let center = camera.center_in_world();
+    let ray = camera.ray_in_world(&joints_px[ankle.index()]);
+    let z_per_t = camera.to_camera(&(center + ray)).z;
+    (s > 0.0 && ankle_z > 0.0 && z_per_t > 1e-9).then(|| (center + ray * (ankle_z / z_per_t)).z)
 }
 
 /// The height of each ankle (left, right) over the lower one in the matched exemplar's pose
@@ -317,6 +385,10 @@ pub struct PoseEstimate {
     pub mirrored: bool,
     /// The scale used for lifting, normalised units per metre (`1/Z`).
     pub scale: Real,
+    /// The height over the floor at which the lower transferred ankle's ray meets the depth
+    /// that the matched shape's size gives it, m (see the module docs, "The height of the
+    /// contact"); `None` without a floor cue or a shape scale.
+    pub contact_height_m: Option<Real>,
 }
 
 /// Computes `x̂_matched,t` for frames of one camera.
@@ -331,6 +403,11 @@ pub struct PoseEstimator {
     lifted: Vec<PoseEstimate>,
     prior_cost_tolerance: Real,
     ground_ankle_height_m: Option<Real>,
+    /// The last [`CONTACT_WINDOW`] frames' contact heights, oldest first.
+    contact_readings: std::collections::VecDeque<Real>,
+    /// The height the floor cue cuts the lower ankle's ray at this frame.
+    cut_height_m: Option<Real>,
+    calibrate_contact: bool,
 }
 
 impl PoseEstimator {
@@ -353,7 +430,38 @@ impl PoseEstimator {
             lifted: Vec::new(),
             prior_cost_tolerance: DEFAULT_PRIOR_COST_TOLERANCE,
             ground_ankle_height_m: Some(ankle_height_m),
+            contact_readings: std::collections::VecDeque::new(),
+            cut_height_m: Some(ankle_height_m),
+            calibrate_contact: true,
         }
+    }
+
+    /// Whether the floor cue's contact height is calibrated from the frames (default: yes; see
+    /// the module docs, "The height of the contact"). Off, the lower ankle's ray is always cut
+    /// at the body's standing ankle height.
+    pub fn with_contact_calibration(mut self, on: bool) -> Self {
+        self.calibrate_contact = on;
+        self.cut_height_m = self.ground_ankle_height_m;
+        self.contact_readings.clear();
+        self
+    }
+
+    /// The height at which the floor cue cuts the lower transferred ankle's viewing ray, m:
+    /// the body's standing ankle height until [`CONTACT_MIN_READINGS`] frames have been read,
+    /// then (with the calibration on) the median of the last [`CONTACT_WINDOW`] frames'
+    /// contact heights, kept between the floor and the standing ankle height. `None` when the
+    /// floor cue is off.
+    pub fn contact_cut_height_m(&self) -> Option<Real> {
+        self.cut_height_m
+    }
+
+    fn calibrated_cut_height(&self) -> Option<Real> {
+        let standing = self.ground_ankle_height_m?;
+        Some(if self.calibrate_contact {
+            contact_cut_height(self.contact_readings.iter().copied(), standing)
+        } else {
+            standing
+        })
     }
 
     /// Sets the height of the ankle joint above the floor for the ground-plane scale cue
@@ -361,6 +469,8 @@ impl PoseEstimator {
     /// off, e.g. for footage where the floor is not at z = 0).
     pub fn with_ground_ankle_height(mut self, height_m: Option<Real>) -> Self {
         self.ground_ankle_height_m = height_m.filter(|h| h.is_finite());
+        self.cut_height_m = self.ground_ankle_height_m;
+        self.contact_readings.clear();
         self
     }
 
@@ -501,7 +611,17 @@ impl PoseEstimator {
             .enumerate()
             .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
             .map(|(i, _)| i);
-        Ok(chosen.map(|i| self.lifted[i].clone()))
+        let chosen = chosen.map(|i| self.lifted[i].clone());
+        if let Some(h) = chosen.as_ref().and_then(|e| e.contact_height_m)
+            && h.is_finite()
+        {
+            if self.contact_readings.len() == CONTACT_WINDOW {
+                self.contact_readings.pop_front();
+            }
+            self.contact_readings.push_back(h);
+            self.cut_height_m = self.calibrated_cut_height();
+        }
+        Ok(chosen)
     }
 
     /// The candidates behind the last [`PoseEstimator::estimate`], in increasing order of
@@ -551,10 +671,16 @@ impl PoseEstimator {
         let agrees = |s: Real, tolerance: Real| {
             s.is_finite() && s > 0.0 && (s / s_shape).max(s_shape / s) <= tolerance
         };
-        let s_ground = self.ground_ankle_height_m.and_then(|h| {
-            let above = exemplar_ankles_above_lower_m(&exemplar_joints, mirrored);
-            ground_scale(&joints_px, relative.as_ref()?, above, camera, h)
-        });
+        let above = exemplar_ankles_above_lower_m(&exemplar_joints, mirrored);
+        let s_ground = self
+            .cut_height_m
+            .and_then(|h| ground_scale(&joints_px, relative.as_ref()?, above, camera, h));
+        let contact_height_m = self
+            .cut_height_m
+            .filter(|_| s_shape.is_finite() && s_shape > 0.0)
+            .and_then(|_| {
+                contact_height_for_scale(&joints_px, relative.as_ref()?, above, camera, s_shape)
+            });
         // Taylor's offsets, fused with the exemplar's where foreshortening tells little.
         let prior = relative.as_ref().map(|r| DepthPrior {
             relative_depth_m: r,
@@ -593,6 +719,7 @@ impl PoseEstimator {
             scale: lifted.scale,
             matched: matched.clone(),
             mirrored,
+            contact_height_m,
         })
     }
 }
@@ -654,6 +781,49 @@ mod tests {
         let above = raised_m.map(|r| r - lower);
         let scale = ground_scale(&joints_px, &relative, above, &camera, standing_m);
         (scale, 1.0 / in_camera[0].z)
+    }
+
+    #[test]
+    fn the_contact_height_is_where_the_scale_puts_the_lower_ankle() {
+        let camera = camera();
+        for (contact_m, raised_m) in [(0.08, [0.0, 0.1]), (0.02, [0.25, 0.0]), (0.0, [0.0, 0.0])] {
+            let mut joints = [Pt3::new(0.3, 0.4, 0.95); JOINT_COUNT];
+            joints[Joint::LAnkle.index()] = Pt3::new(0.2, 0.7, contact_m + raised_m[0]);
+            joints[Joint::RAnkle.index()] = Pt3::new(0.45, 0.1, contact_m + raised_m[1]);
+            let joints_px = joints.map(|j| camera.project(&j).unwrap());
+            let in_camera = joints.map(|j| camera.to_camera(&j));
+            let relative = in_camera.map(|p| p.z - in_camera[0].z);
+            let scale = 1.0 / in_camera[0].z;
+            let h =
+                contact_height_for_scale(&joints_px, &relative, raised_m, &camera, scale).unwrap();
+            assert!((h - contact_m).abs() < 1e-9, "{h} m, truth {contact_m} m");
+            // A body read 5 % nearer than it is stands on a higher contact.
+            let nearer =
+                contact_height_for_scale(&joints_px, &relative, raised_m, &camera, scale * 1.05)
+                    .unwrap();
+            assert!(
+                nearer > contact_m + 0.05,
+                "{nearer} m against {contact_m} m"
+            );
+        }
+    }
+
+    #[test]
+    fn the_cut_height_is_the_readings_median_between_the_floor_and_the_ankle() {
+        let standing = 0.06;
+        let few = [0.01; CONTACT_MIN_READINGS - 1];
+        assert_eq!(contact_cut_height(few.into_iter(), standing), standing);
+        // Flight and noise on a third of the frames do not move the median.
+        let readings = (0..60).map(|i| match i % 3 {
+            0 => 0.4,
+            1 => 0.02,
+            _ => 0.03,
+        });
+        assert!((contact_cut_height(readings, standing) - 0.03).abs() < 1e-12);
+        let low = (0..30).map(|_| -0.2);
+        assert_eq!(contact_cut_height(low, standing), 0.0);
+        let high = (0..30).map(|_| 0.3).chain([Real::NAN; 5]);
+        assert_eq!(contact_cut_height(high, standing), standing);
     }
 
     #[test]

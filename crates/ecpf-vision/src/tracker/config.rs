@@ -101,6 +101,12 @@ pub struct TrackerConfig {
     /// The figures that chose both are in `docs/EXPERIMENTS.md` ("A speed limit on the
     /// exemplar's drift").
     pub max_limb_speed_m_s: Real,
+    /// Whether the exemplar estimate's floor cue takes the height of the foot's contact from
+    /// the frames (the median height at which the shape's size puts the lower ankle, between
+    /// the floor and the standing ankle height) rather than always the standing ankle height:
+    /// a person's outline ends at the shoe, the exemplars' cylinders at the ankle. See
+    /// [`crate::PoseEstimator::contact_cut_height_m`].
+    pub contact_calibration: bool,
     /// Temperature `T >= 0` of the likelihood weights `exp(log L / T)` with which EC-PF
     /// averages the exemplar estimator's candidates into `x̂_matched,t` (see the tracker
     /// module's docs); 0 takes the most likely candidate alone, and a large `T` weighs them
@@ -205,6 +211,7 @@ impl Default for TrackerConfig {
             joint_trust: 0.3,
             max_root_speed_m_s: 5.0,
             max_limb_speed_m_s: 10.0,
+            contact_calibration: true,
             candidate_temperature: 3.0,
             trust_interval_s: 1.0 / 60.0,
             travel: TravelConfig::default(),

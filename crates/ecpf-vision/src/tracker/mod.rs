@@ -147,7 +147,10 @@ impl Tracker {
                 config.likelihood.joint_prior.floor_rad,
             )?));
         }
-        let estimator = exemplars.map(|m| PoseEstimator::new(m, model.clone(), config.features));
+        let estimator = exemplars.map(|m| {
+            PoseEstimator::new(m, model.clone(), config.features)
+                .with_contact_calibration(config.contact_calibration)
+        });
         Ok(Self {
             config,
             model,
