@@ -18,34 +18,33 @@
 //!   pelvis-to-ankle depth offset;
 //! - `s_perp` from the perpendicular torso/shoulder and torso/hip bones (§4.2.2).
 //!
-//! `s_ground` (with its cut height from the frames, see below) is used when it exists and agrees with `s_shape` within [`GROUND_AGREEMENT`]:
-//! the floor fixes the distance to a few centimetres per pixel of ankle position, while a few
-//! per cent of error in the shape's size is tens of centimetres at 6 m. Otherwise `s_perp` is
-//! used when it agrees with `s_shape` within [`SCALE_AGREEMENT`], and `s_shape` when it does
-//! not, since the perpendicularity constraint is ill-conditioned when the torso points at the
-//! camera or the transferred joints are noisy. On the held-apart walk seed 2 (120 frames, the
-//! estimate alone), putting the floor first took the pelvis's mean error along the line of
-//! sight from 413 mm to 104 mm.
+//! `s_ground` (with its contact height read from the frames, see below) is used when it exists and
+//! agrees with `s_shape` within [`GROUND_AGREEMENT`]: the floor fixes the distance to a few
+//! centimetres per pixel of ankle position, while a few per cent of error in the shape's size is
+//! tens of centimetres at 6 m. Otherwise `s_perp` is used when it agrees with `s_shape` within
+//! [`SCALE_AGREEMENT`], and `s_shape` when it does not, since the perpendicularity constraint is
+//! ill-conditioned when the torso points at the camera or the transferred joints are noisy. On the
+//! held-apart walk seed 2 (120 frames, the estimate alone), putting the floor first took the
+//! pelvis's mean error along the line of sight from 413 mm to 104 mm.
 //!
 //! # The height of the contact
 //!
-//! The floor cue needs the height over the floor of the image point it cuts. The exemplars are
-//! the paper's cylinders, whose legs end at the ankles, and the match carries an exemplar's
-//! ankle to the bottom of the frame's leg outline. On a render of such a body that is the
-//! ankle; on a person it is the shoe, between the sole and the ankle (on the evaluation suite
-//! the transferred lower ankle lands 6–11 px under the true one, `docs/EXPERIMENTS.md`). Cut
-//! at the ankle's height, that point puts a person too near; cut at the floor, it puts a
-//! cylinder body too far. So the height is read from the frames: each frame's chosen estimate
-//! gives the height at which its lower transferred ankle's ray meets the depth that the
-//! matched shape's size alone gives it ([`PoseEstimate::contact_height_m`]). That reading is
-//! noisy frame by frame (a few per cent of scale is tens of centimetres of height) and wrong
-//! in flight, but its median over the last [`CONTACT_WINDOW`] frames is steady, and the cue
-//! cuts there, kept between the floor and the standing ankle height
-//! ([`PoseEstimator::contact_cut_height_m`]; the standing height until
-//! [`CONTACT_MIN_READINGS`] frames have been read). On the built-in `walk` the median stays
-//! above the standing height, so the cut stays there (five-seed mean 61.0 mm with and
-//! without it); on the suite's hops it falls to 0–41 mm (hop-far 272 → 214 mm), and the suite
-//! went from 224.3 to 209.3 mm (mean of four particle seeds, `--init gt`).
+//! The floor cue needs the height over the floor of the image point it cuts. The exemplars are the
+//! paper's cylinders, whose legs end at the ankles, and the match carries an exemplar's ankle to
+//! the bottom of the frame's leg outline. On a render of such a body that is the ankle; on a person
+//! it is the shoe, between the sole and the ankle (on the evaluation suite the transferred lower
+//! ankle lands 6–11 px under the true one, `docs/EXPERIMENTS.md`). Cut at the ankle's height, that
+//! point puts a person too near; cut at the floor, it puts a cylinder body too far. So the height
+//! is read from the frames: each frame's estimate (the reading nearest the prior) gives the height
+//! at which its lower transferred ankle's ray meets the depth that the matched shape's size alone
+//! gives it ([`PoseEstimate::contact_height_m`]). That reading is noisy frame by frame (a few per
+//! cent of scale is tens of centimetres of height) and wrong in flight, but its median over the
+//! last [`CONTACT_WINDOW`] frames is steady, and the cue cuts there, kept between the floor and the
+//! standing ankle height ([`PoseEstimator::contact_cut_height_m`]; the standing height until
+//! [`CONTACT_MIN_READINGS`] frames have been read). On the built-in `walk` the median stays above
+//! the standing height, so the cut stays there (five-seed mean 61.0 mm with and without it); on the
+//! suite's hops it falls to 0–41 mm (hop-far 272 → 214 mm), and the suite went from 224.3 to 209.3
+//! mm (mean of four particle seeds, `--init gt`).
 //!
 //! # Depths and the root
 //!

@@ -113,6 +113,17 @@ impl LikelihoodTerms {
     pub fn log_likelihood(&self, params: &LikelihoodParams) -> Real {
         self.ssd_log_likelihood(params) - self.penalty_besides_ssd()
     }
+
+    /// [`LikelihoodTerms::log_likelihood`] without the floor, stance and hanging-arm priors:
+    /// how the [`crate::Tracker`] judges the exemplar estimator's candidate readings of a
+    /// frame when [`crate::TrackerConfig::candidate_floor_priors`] is off. The readings'
+    /// distance and feet already come from the floor cue, and the floor, stance and
+    /// hanging-arm terms prefer a walker's reading to a hop's, a jump's or a climb's; the
+    /// heading and joint-angle priors stay, since they tell front from back and one limb
+    /// branch from another.
+    pub fn reading_log_likelihood(&self, params: &LikelihoodParams) -> Real {
+        self.ssd_log_likelihood(params) - self.extent - self.heading - self.joint
+    }
 }
 /// The §4.3 likelihood over one or more calibrated cameras. It implements
 /// [`ecpf_core::Likelihood`] with the observation `[ViewObservation]`, one per camera in the
@@ -556,6 +567,25 @@ impl Likelihood<{ ecpf_core::STATE_DIM }> for ImageLikelihood {
 mod tests {
     use super::*;
     use image::{GrayImage, Luma};
+
+    #[test]
+    fn a_reading_is_judged_without_the_floor_stance_and_arm_priors() {
+        let params = LikelihoodParams::default();
+        let terms = LikelihoodTerms {
+            edge: 0.2,
+            silhouette: 0.1,
+            uncovered: 0.3,
+            extent: 0.5,
+            ground: 1.0,
+            stance: 2.0,
+            posture: 4.0,
+            heading: 8.0,
+            joint: 16.0,
+        };
+        let ssd = terms.ssd_log_likelihood(&params);
+        assert!((terms.log_likelihood(&params) - (ssd - 31.5)).abs() < 1e-9);
+        assert!((terms.reading_log_likelihood(&params) - (ssd - 24.5)).abs() < 1e-9);
+    }
 
     /// The point-to-segment distance test of every foreground cell, done plainly in `f64`.
     fn covered_plainly(c: &Capsule, grid: &SampleGrid, cell: usize) -> bool {

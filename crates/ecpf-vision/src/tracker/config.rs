@@ -107,6 +107,14 @@ pub struct TrackerConfig {
     /// a person's outline ends at the shoe, the exemplars' cylinders at the ankle. See
     /// [`crate::PoseEstimator::contact_cut_height_m`].
     pub contact_calibration: bool,
+    /// Whether the floor, stance and hanging-arm priors take part when the likelihood judges
+    /// the exemplar estimator's candidate readings of a frame (the particles' weights always
+    /// have them). They assume a person walking or standing on the floor: off, the
+    /// evaluation suite's hops, jumps and climbs gain (from the truth 204 → 196 mm, with the
+    /// Table 2 body 251 → 212 mm) and real walking footage loses (sports2d-walk's median 21
+    /// → 25 px), so they are on by default; the figures are in `docs/EXPERIMENTS.md` ("The
+    /// contact's height from the frames").
+    pub candidate_floor_priors: bool,
     /// Temperature `T >= 0` of the likelihood weights `exp(log L / T)` with which EC-PF
     /// averages the exemplar estimator's candidates into `x̂_matched,t` (see the tracker
     /// module's docs); 0 takes the most likely candidate alone, and a large `T` weighs them
@@ -212,6 +220,7 @@ impl Default for TrackerConfig {
             max_root_speed_m_s: 5.0,
             max_limb_speed_m_s: 10.0,
             contact_calibration: true,
+            candidate_floor_priors: true,
             candidate_temperature: 3.0,
             trust_interval_s: 1.0 / 60.0,
             travel: TravelConfig::default(),

@@ -9,7 +9,8 @@
 //!    offers one candidate per match within its cost tolerance (front or back read by
 //!    nearness to the last estimate, see [`PoseEstimator`]), and the §4.3 likelihood of the
 //!    frame judges them: the shape-context cost compares 2D outlines, the likelihood the whole
-//!    3D pose against the frame's edges and silhouette. `x̂_matched,t` is the candidates' mean
+//!    3D pose against the frame's edges and silhouette (with the body priors, or without the
+//!    floor, stance and hanging-arm ones: [`TrackerConfig::candidate_floor_priors`]). `x̂_matched,t` is the candidates' mean
 //!    weighted by their likelihood tempered by [`TrackerConfig::candidate_temperature`]
 //!    (`exp(log L / T)`; 0 takes the most likely one): candidates that fit the frame about
 //!    equally well are averaged, which shrinks the error each exemplar's own depths carry,
@@ -555,18 +556,26 @@ impl Tracker {
     }
 
     /// `x̂_matched,t` from the estimator's candidates: their mean weighted by
-    /// `exp((log L − max log L) / T)` with `T` = [`TrackerConfig::candidate_temperature`],
+    /// `exp((log L − max log L) / T)`, `log L` the frame's likelihood (without the floor,
+    /// stance and hanging-arm priors when [`TrackerConfig::candidate_floor_priors`] is off),
+    /// with `T` = [`TrackerConfig::candidate_temperature`],
     /// or the most likely one for `T = 0`. The result carries the most likely candidate's
     /// match and scale; its joints are those of the mean state. `None` when no candidate's
     /// likelihood is finite.
     fn judge_candidates(&self, candidates: &[PoseEstimate]) -> Option<PoseEstimate> {
-        use ecpf_core::Likelihood;
         let mut scratch = Default::default();
+        let params = self.likelihood.params();
         let log_likelihoods: Vec<Real> = candidates
             .iter()
             .map(|c| {
-                self.likelihood
-                    .log_likelihood(&c.state, &self.views[..], &mut scratch)
+                let terms = self
+                    .likelihood
+                    .terms_with(&c.state, &self.views[..], &mut scratch);
+                if self.config.candidate_floor_priors {
+                    terms.log_likelihood(params)
+                } else {
+                    terms.reading_log_likelihood(params)
+                }
             })
             .collect();
         let temperature = self.config.candidate_temperature;
