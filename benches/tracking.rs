@@ -248,6 +248,7 @@ fn bench_folder_pass(c: &mut Criterion) {
                 init: "auto".into(),
                 oracle: None,
                 keypoints_file: None,
+                body: "sequence".into(),
             };
             let cameras = vec![info.cameras[0].clone()];
             let mut tracker = Tracker::new(config, model.clone(), cameras, Some(matcher)).unwrap();

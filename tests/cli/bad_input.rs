@@ -1240,7 +1240,7 @@ fn bad_command_lines() {
             "exemplars-wrong-version",
             &[
                 "exemplars-wrong-version.ecpfx",
-                "exemplar file version` = 2",
+                "exemplar file version` = 1",
             ],
             |b| b[8] ^= 0x03,
         ),

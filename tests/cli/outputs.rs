@@ -146,6 +146,10 @@ fn run_writes_every_output_and_they_read_back() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["frames"], 12);
     assert_eq!(summary["interrupted"], false);
+    // A built-in take gives its body: the tracker keeps its stature.
+    assert_eq!(summary["body"], "sequence");
+    let stature = summary["stature_m"].as_f64().unwrap();
+    assert!((1.5..1.8).contains(&stature), "{summary}");
     assert!(summary["jump_frames"].is_array(), "{summary}");
     assert!(
         summary.get("keypoints").is_none(),

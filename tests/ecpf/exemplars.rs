@@ -264,7 +264,7 @@ fn the_cache_is_written_once_then_loaded_and_rebuilt_when_it_cannot_be_trusted()
     };
     let name = cache_file_name(&other);
     assert_ne!(name, cache_file_name(&params));
-    assert!(name.contains("-v1-"), "{name}");
+    assert!(name.contains("-v2-"), "{name}");
     let variant = |edit: fn(&mut TrainingOptions)| {
         let mut p = params.clone();
         edit(&mut p.training);

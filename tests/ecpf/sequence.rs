@@ -174,6 +174,7 @@ fn memory_source() -> MemorySource {
             frame_count: 5,
             cameras: vec![cam0, cam1],
             body,
+            body_given: true,
             initial_pose: Some(pose),
             background_count: 3,
             has_masks: true,

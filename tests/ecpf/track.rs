@@ -698,3 +698,67 @@ fn every_sink_gets_the_frame_encoded_once() {
         "the second sink got the first one's encoding"
     );
 }
+
+#[test]
+fn ecpf_reads_the_stature_of_a_subject_it_is_not_given() {
+    // The tracker is told nothing of the subject's measurements but given a body 15 % taller
+    // than the take's: reading the stature from the frames must bring it most of the way back.
+    let set = small_exemplars();
+    let (mut take, info, frames) = walk_frames(60);
+    let true_m = info.body.stature_m();
+    let wrong = info.body.scaled(1.15);
+    let matcher = ExemplarMatcher::new(set, MatchParams::default()).unwrap();
+    let mut tracker = Tracker::new(
+        TrackerConfig::default(),
+        BodyModel::new(wrong).unwrap(),
+        vec![info.cameras[0].clone()],
+        Some(matcher),
+    )
+    .unwrap()
+    .with_stature_from_frames(true);
+    let options = RunOptions {
+        init: ecpf::run::InitMode::GroundTruth,
+        ..RunOptions::default()
+    };
+    let summary = run_tracker(
+        &mut take,
+        &frames,
+        &[0],
+        &mut tracker,
+        &mut ecpf::run::NullSink,
+        &options,
+    )
+    .unwrap();
+    let read_m = tracker.model().shape().stature_m();
+    assert_eq!(summary.stature_m, Some(read_m));
+    eprintln!(
+        "stature: true {true_m:.3} m, given {:.3} m, read {read_m:.3} m",
+        wrong.stature_m()
+    );
+    // Our renders have no feet, so the reading sits about the feet's 4 % under the truth
+    // (1.575 m for 1.676 m when this was written).
+    assert!(
+        (read_m - true_m).abs() < 0.5 * (wrong.stature_m() - true_m).abs()
+            && (read_m / true_m - 1.0).abs() < 0.08,
+        "read {read_m:.3} m for a subject of {true_m:.3} m"
+    );
+    // Without the reading the body stays as given.
+    let matcher = ExemplarMatcher::new(small_exemplars(), MatchParams::default()).unwrap();
+    let mut fixed = Tracker::new(
+        TrackerConfig::default(),
+        BodyModel::new(wrong).unwrap(),
+        vec![info.cameras[0].clone()],
+        Some(matcher),
+    )
+    .unwrap();
+    run_tracker(
+        &mut take,
+        &frames[..25],
+        &[0],
+        &mut fixed,
+        &mut ecpf::run::NullSink,
+        &options,
+    )
+    .unwrap();
+    assert_eq!(fixed.model().shape().stature_m(), wrong.stature_m());
+}

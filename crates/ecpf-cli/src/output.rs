@@ -58,6 +58,10 @@ pub struct RunDescription {
     /// the JSON without it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub keypoints_file: Option<String>,
+    /// Where the body's measurements come from: `sequence` (the take's `body`), `frames`
+    /// (EC-PF on a take without one: Table 2's proportions at the stature read from the
+    /// frames) or `table2` (a baseline on a take without one).
+    pub body: String,
 }
 
 /// The summary of a run, with the field names `--json` and `summary.json` promise. Nothing in
@@ -95,6 +99,10 @@ pub struct RunReport {
     pub mean_effective_sample_size: Option<f64>,
     /// Whether the run was stopped early (Ctrl-C).
     pub interrupted: bool,
+    /// The stature of the body the estimate is a state of at the end of the run, m
+    /// ([`ecpf::run::RunSummary::stature_m`]: read from the frames by EC-PF on a take without
+    /// `body`).
+    pub stature_m: Option<f64>,
     /// The figures of the offline-smoothed trajectory (`ecpf run --smooth`); absent from the
     /// JSON without it.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -161,6 +169,7 @@ impl RunReport {
             likelihood_evaluations_per_frame: summary.evaluations_per_frame,
             mean_effective_sample_size: summary.mean_effective_sample_size,
             interrupted: summary.interrupted,
+            stature_m: summary.stature_m,
             smoothed: summary.smoothed.as_ref().map(|s| SmoothedReport {
                 sigma_s: s.sigma_s,
                 error: ErrorFigures::from(&s.error),

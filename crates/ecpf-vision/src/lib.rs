@@ -47,8 +47,8 @@ pub use points::EdgePoint;
 pub use pose::{
     CONTACT_MIN_READINGS, CONTACT_WINDOW, DEFAULT_PRIOR_COST_TOLERANCE,
     EXEMPLAR_BONE_DEPTH_SIGMA_M, GROUND_AGREEMENT, PoseEstimate, PoseEstimator, PosePrior,
-    ROLL_TOLERANCE_RAD, SCALE_AGREEMENT, STANCE_HEIGHT_M, TRANSFER_SIGMA_PX, TRAVEL_MARGIN,
-    root_aligned_distance, upright_turn_rad,
+    ROLL_TOLERANCE_RAD, SCALE_AGREEMENT, STANCE_HEIGHT_M, STATURE_MIN_READINGS, STATURE_RANGE_M,
+    STATURE_WINDOW, TRANSFER_SIGMA_PX, TRAVEL_MARGIN, root_aligned_distance, upright_turn_rad,
 };
 pub use progress::{Cancel, Progress, Silent, check_cancelled};
 pub use raster::{
@@ -59,6 +59,6 @@ pub use shape_context::*;
 pub use shapeme::{MAX_TRAINING_DESCRIPTORS, ShapemeCodebook, chi_squared};
 pub use tps::ThinPlateSpline;
 pub use tracker::{
-    FilterKind, FrameResult, ReferenceParts, StepTimes, Tracker, TrackerConfig, TravelConfig,
-    ViewInput,
+    FilterKind, FrameResult, ReferenceParts, STATURE_TOLERANCE, StepTimes, Tracker, TrackerConfig,
+    TravelConfig, ViewInput,
 };

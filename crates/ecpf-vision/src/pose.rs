@@ -9,7 +9,9 @@
 //!
 //! - `s_shape` from the size of the matched shape: the thin-plate spline's affine magnification
 //!   times the exemplar's pixels per metre, divided by the frame camera's focal length (the
-//!   silhouette-size check);
+//!   silhouette-size check), and by the ratio of the subject's stature to that of the body the
+//!   exemplar shows ([`crate::ExemplarView::stature_m`]: the set's bodies differ by 10 % and
+//!   more, and a taller subject looks nearer);
 //! - `s_ground` from the floor, when the camera is calibrated to the format's ground plane
 //!   `z = 0`: the ankle of the foot on the floor (the matched exemplar pose's lower ankle) is
 //!   where its viewing ray meets the ankle's standing height, the other where its ray meets
@@ -45,6 +47,26 @@
 //! the standing height, so the cut stays there (five-seed mean 61.0 mm with and without it); on the
 //! suite's hops it falls to 0–41 mm (hop-far 272 → 214 mm), and the suite went from 224.3 to 209.3
 //! mm (mean of four particle seeds, `--init gt`).
+//!
+//! # The subject's stature
+//!
+//! A sequence may not give the subject's measurements (real footage rarely does), and a body of
+//! the wrong size is wrong twice: its joints are off even in the right pose, and the likelihood
+//! moves it nearer or farther to fit the outline. The floor cue's distance does not depend on
+//! the body's size (only on the ankle's height, a few centimetres), while the shape's does: the
+//! matched outline is as much larger than the exemplar's as the subject is taller, at the same
+//! distance. So each frame's estimate gives a reading of the stature
+//! ([`PoseEstimate::stature_reading_m`]): the exemplar body's stature times the shape's scale
+//! for that body over the floor's, less the feet ([`ecpf_core::body::ANKLE_HEIGHT_FRACTION`]
+//! of it: the exemplars' outlines end at the ankles, a person's at the soles).
+//! [`PoseEstimator::with_stature_from_frames`] collects them and
+//! [`PoseEstimator::stature_estimate_m`] gives their median over the last [`STATURE_WINDOW`]
+//! frames, after [`STATURE_MIN_READINGS`]; the tracker scales its body to it
+//! ([`crate::Tracker::with_stature_from_frames`]). The same relation between the shape's size
+//! and the floor's distance cannot also calibrate the contact's height, so in this mode the cue
+//! cuts at the standing ankle height. On the evaluation suite (no `body`, Table 2's
+//! proportions, `--init gt`) this took the mean from 250.7 to 225 mm, against 207 mm with
+//! Table 2 scaled to each subject's true stature (`docs/EXPERIMENTS.md`).
 //!
 //! # Depths and the root
 //!
@@ -193,15 +215,34 @@ pub const CONTACT_MIN_READINGS: usize = 20;
 /// standing ankle height), or `standing_m` while there are fewer than
 /// [`CONTACT_MIN_READINGS`].
 fn contact_cut_height(readings: impl Iterator<Item = Real>, standing_m: Real) -> Real {
-    let mut sorted: Vec<Real> = readings.filter(|h| h.is_finite()).collect();
-    if sorted.len() < CONTACT_MIN_READINGS {
+    let finite: Vec<Real> = readings.filter(|h| h.is_finite()).collect();
+    if finite.len() < CONTACT_MIN_READINGS {
         return standing_m;
+    }
+    median(finite.into_iter()).map_or(standing_m, |m| m.clamp(0.0, standing_m.max(0.0)))
+}
+
+/// The median of the finite `values`; `None` when there is none.
+fn median(values: impl Iterator<Item = Real>) -> Option<Real> {
+    let mut sorted: Vec<Real> = values.filter(|v| v.is_finite()).collect();
+    if sorted.is_empty() {
+        return None;
     }
     sorted.sort_by(Real::total_cmp);
     let n = sorted.len();
-    let median = 0.5 * (sorted[(n - 1) / 2] + sorted[n / 2]);
-    median.clamp(0.0, standing_m.max(0.0))
+    Some(0.5 * (sorted[(n - 1) / 2] + sorted[n / 2]))
 }
+
+/// Frames over which [`PoseEstimator`] reads the subject's stature (see the module docs, "The
+/// subject's stature"): the median of the last this many frames' readings.
+pub const STATURE_WINDOW: usize = 150;
+
+/// Stature readings needed before [`PoseEstimator::stature_estimate_m`] gives one.
+pub const STATURE_MIN_READINGS: usize = 20;
+
+/// The statures [`PoseEstimator::stature_estimate_m`] keeps to, m: from a child of about six
+/// to the tallest adults.
+pub const STATURE_RANGE_M: (Real, Real) = (1.1, 2.1);
 
 /// The height over the floor at which the lower transferred ankle's viewing ray reaches the
 /// depth that the scale `s` (`1/Z` of the pelvis) gives that ankle, m: the height the floor cue
@@ -388,6 +429,9 @@ pub struct PoseEstimate {
     /// that the matched shape's size gives it, m (see the module docs, "The height of the
     /// contact"); `None` without a floor cue or a shape scale.
     pub contact_height_m: Option<Real>,
+    /// The subject's stature that the matched shape's size implies at the floor cue's
+    /// distance, m (see the module docs, "The subject's stature"); `None` without a floor cue.
+    pub stature_reading_m: Option<Real>,
 }
 
 /// Computes `x̂_matched,t` for frames of one camera.
@@ -407,6 +451,9 @@ pub struct PoseEstimator {
     /// The height the floor cue cuts the lower ankle's ray at this frame.
     cut_height_m: Option<Real>,
     calibrate_contact: bool,
+    /// The last [`STATURE_WINDOW`] frames' stature readings, oldest first, when the stature
+    /// is read from the frames.
+    stature_readings: Option<std::collections::VecDeque<Real>>,
 }
 
 impl PoseEstimator {
@@ -432,7 +479,43 @@ impl PoseEstimator {
             contact_readings: std::collections::VecDeque::new(),
             cut_height_m: Some(ankle_height_m),
             calibrate_contact: true,
+            stature_readings: None,
         }
+    }
+
+    /// Whether the subject's stature is read from the frames (default: no; see the module
+    /// docs, "The subject's stature"), for a subject whose measurements are not known: each
+    /// frame's estimate then gives a reading, [`PoseEstimator::stature_estimate_m`] their
+    /// median, and the floor cue cuts at the standing ankle height (the contact's calibration
+    /// would read the same relation between the shape's size and the floor twice).
+    pub fn with_stature_from_frames(mut self, on: bool) -> Self {
+        self.stature_readings = on.then(std::collections::VecDeque::new);
+        self.cut_height_m = self.ground_ankle_height_m;
+        self.contact_readings.clear();
+        self
+    }
+
+    /// The subject's stature read from the frames, m: the median of the last
+    /// [`STATURE_WINDOW`] readings, kept within [`STATURE_RANGE_M`]; `None` before
+    /// [`STATURE_MIN_READINGS`] frames have been read or when the stature is not read from
+    /// the frames.
+    pub fn stature_estimate_m(&self) -> Option<Real> {
+        let readings = self.stature_readings.as_ref()?;
+        if readings.len() < STATURE_MIN_READINGS {
+            return None;
+        }
+        let (lo, hi) = STATURE_RANGE_M;
+        median(readings.iter().copied()).map(|m| m.clamp(lo, hi))
+    }
+
+    /// Replaces the subject's body (a stature read from the frames): the floor cue's ankle
+    /// height, where it is on, becomes the new body's.
+    pub fn set_model(&mut self, model: BodyModel) {
+        if self.ground_ankle_height_m.is_some() {
+            self.ground_ankle_height_m = Some(model.shape().ankle_height_m());
+        }
+        self.model = model;
+        self.cut_height_m = self.calibrated_cut_height();
     }
 
     /// Whether the floor cue's contact height is calibrated from the frames (default: yes; see
@@ -456,11 +539,13 @@ impl PoseEstimator {
 
     fn calibrated_cut_height(&self) -> Option<Real> {
         let standing = self.ground_ankle_height_m?;
-        Some(if self.calibrate_contact {
-            contact_cut_height(self.contact_readings.iter().copied(), standing)
-        } else {
-            standing
-        })
+        Some(
+            if self.calibrate_contact && self.stature_readings.is_none() {
+                contact_cut_height(self.contact_readings.iter().copied(), standing)
+            } else {
+                standing
+            },
+        )
     }
 
     /// Sets the height of the ankle joint above the floor for the ground-plane scale cue
@@ -620,6 +705,16 @@ impl PoseEstimator {
             self.contact_readings.push_back(h);
             self.cut_height_m = self.calibrated_cut_height();
         }
+        if let (Some(readings), Some(h)) = (
+            self.stature_readings.as_mut(),
+            chosen.as_ref().and_then(|e| e.stature_reading_m),
+        ) && h.is_finite()
+        {
+            if readings.len() == STATURE_WINDOW {
+                readings.pop_front();
+            }
+            readings.push_back(h);
+        }
         Ok(chosen)
     }
 
@@ -666,7 +761,9 @@ impl PoseEstimator {
             .unwrap_or(labels);
         let k = camera.intrinsics();
         let focal = 0.5 * (k.fx + k.fy);
-        let s_shape = matched.tps_scale * exemplar.view.px_per_m() / focal;
+        // The shape's scale for a subject of the exemplar's body, then of this subject's.
+        let s_relative = matched.tps_scale * exemplar.view.px_per_m() / focal;
+        let s_shape = s_relative * exemplar.view.stature_m / self.model.shape().stature_m();
         let agrees = |s: Real, tolerance: Real| {
             s.is_finite() && s > 0.0 && (s / s_shape).max(s_shape / s) <= tolerance
         };
@@ -680,6 +777,14 @@ impl PoseEstimator {
             .and_then(|_| {
                 contact_height_for_scale(&joints_px, relative.as_ref()?, above, camera, s_shape)
             });
+        // The exemplar's outline runs from its ankles up, a person's from the soles: the
+        // stature that outline shows, at the floor's distance, less the feet.
+        let stature_reading_m = s_ground
+            .map(|s| {
+                exemplar.view.stature_m * s_relative / s
+                    * (1.0 - ecpf_core::body::ANKLE_HEIGHT_FRACTION)
+            })
+            .filter(|h| h.is_finite() && *h > 0.0);
         // Taylor's offsets, fused with the exemplar's where foreshortening tells little.
         let prior = relative.as_ref().map(|r| DepthPrior {
             relative_depth_m: r,
@@ -719,6 +824,7 @@ impl PoseEstimator {
             matched: matched.clone(),
             mirrored,
             contact_height_m,
+            stature_reading_m,
         })
     }
 }

@@ -40,11 +40,13 @@ pub use crate::training::{CMU_EVALUATION_FILE, CMU_TRAINING, TrainingTake};
 /// and the selection. Bump it whenever a change makes the same parameters give other bytes,
 /// and add the new canonical digest to [`CANONICAL_DIGESTS`]; a test renders the canonical
 /// exemplars and fails when their bytes change while this stays.
-pub const BUILDER_VERSION: u32 = 2;
+pub const BUILDER_VERSION: u32 = 3;
 
 /// The FNV-1a digest of the canonical exemplars' bytes ([`canonical_exemplars`]) for each
-/// builder version, oldest first; the last row is [`BUILDER_VERSION`]'s.
-pub const CANONICAL_DIGESTS: [(u32, u64); 1] = [(2, 0xda60_c379_3b3b_24f2)];
+/// builder version, oldest first; the last row is [`BUILDER_VERSION`]'s. Version 3 writes each
+/// exemplar's body stature (exemplar file format 2).
+pub const CANONICAL_DIGESTS: [(u32, u64); 2] =
+    [(2, 0xda60_c379_3b3b_24f2), (3, 0x6221_ef98_4243_59e9)];
 
 /// Everything that defines a built exemplar set.
 #[derive(Debug, Clone, PartialEq)]

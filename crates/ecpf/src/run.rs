@@ -270,6 +270,10 @@ pub struct RunSummary {
     /// The offline-smoothed trajectory and its errors, when [`RunOptions::smoothing_sigma_s`]
     /// asked for it.
     pub smoothed: Option<SmoothedRun>,
+    /// The stature of the tracker's body at the end of the run, m: the take's `body`, or the
+    /// stature EC-PF read from the frames of a take without one
+    /// ([`ecpf_vision::Tracker::with_stature_from_frames`]); `None` before the first frame.
+    pub stature_m: Option<f64>,
 }
 
 impl RunSummary {
@@ -377,6 +381,7 @@ pub fn run_tracker(
     let mut state = RunState::new(frames.len(), options.keypoints);
     track_frames(source, frames, cameras, tracker, sink, options, &mut state)?;
     let mut summary = state.summary();
+    summary.stature_m = Some(tracker.model().shape().stature_m());
     if let Some(sigma_s) = options.smoothing_sigma_s {
         let eval_cameras = scored_cameras(source.info(), cameras);
         summary.smoothed = Some(smooth_run(
@@ -495,6 +500,7 @@ impl RunState {
             },
             interrupted: self.interrupted,
             smoothed: None,
+            stature_m: None,
         }
     }
 }

@@ -19,8 +19,12 @@ pub struct SequenceInfo {
     pub frame_count: usize,
     /// The cameras; camera 0 is the monocular camera.
     pub cameras: Vec<Camera>,
-    /// The subject's measurements.
+    /// The subject's measurements (Table 2's when the take gives none).
     pub body: BodyShape,
+    /// Whether the take gives the subject's measurements (the format's `body`). EC-PF reads
+    /// the stature of a subject it is not given from the frames
+    /// ([`ecpf_vision::Tracker::with_stature_from_frames`]).
+    pub body_given: bool,
     /// The state at the first frame, when the take provides one (`initial_pose`).
     pub initial_pose: Option<BodyState>,
     /// Number of empty-scene background frames per camera (0 when there are none).

@@ -91,13 +91,13 @@ pub(super) fn eval_command(args: &EvalArgs) -> anyhow::Result<ExitCode> {
                 stop,
             )?;
             eprintln!(
-                "  {:<5} init {:<4} body {:<7} mean {:>5} mm",
+                "  {:<5} init {:<4} body {:<11} mean {:>5} mm",
                 condition.filter.name(),
                 if condition.init_gt { "gt" } else { "auto" },
                 if condition.body_given {
                     "given"
                 } else {
-                    "Table 2"
+                    "from frames"
                 },
                 row.mean_mm
                     .map_or_else(|| "–".to_string(), |v| format!("{v:.0}"))

@@ -180,6 +180,14 @@ pub(super) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
         init: args.take.init.clone(),
         oracle: oracle.as_ref().map(ecpf::run::oracle_name),
         keypoints_file: args.keypoints.as_ref().map(|p| p.display().to_string()),
+        body: if info.body_given {
+            "sequence"
+        } else if filter == FilterKind::Ecpf {
+            "frames"
+        } else {
+            "table2"
+        }
+        .to_string(),
     };
     // The outputs exist from here on; whatever stops the run (Ctrl-C included) finishes them
     // with the frames done, none if it stops while the exemplars load.
@@ -389,6 +397,11 @@ pub(super) fn print_report(report: &RunReport, timing: &Timing, take_cameras: us
             k.joints_scored,
             k.frames_scored,
             k.frames_missed
+        );
+    }
+    if let (Some(stature_m), "frames") = (report.stature_m, report.run.body.as_str()) {
+        println!(
+            "body: Table 2's proportions at a stature of {stature_m:.2} m, read from the frames (the take gives no `body`)"
         );
     }
     let plural = |n: usize| if n == 1 { "" } else { "s" };

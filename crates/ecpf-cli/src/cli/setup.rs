@@ -105,7 +105,9 @@ impl Setup {
             .iter()
             .map(|&c| self.info.cameras[c].clone())
             .collect();
-        Tracker::new(tracker_config.clone(), model, rig, matcher).map_err(bad)
+        Ok(Tracker::new(tracker_config.clone(), model, rig, matcher)
+            .map_err(bad)?
+            .with_stature_from_frames(!self.info.body_given))
     }
 }
 

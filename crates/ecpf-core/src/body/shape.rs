@@ -107,9 +107,43 @@ impl BodyShape {
     /// Height of the ankle joint above the floor when standing, m: [`ANKLE_HEIGHT_FRACTION`]
     /// of the stature, which is the calf, thigh, torso and head lengths plus the ankle height.
     pub fn ankle_height_m(&self) -> Real {
+        ANKLE_HEIGHT_FRACTION / (1.0 - ANKLE_HEIGHT_FRACTION) * self.chain_m()
+    }
+
+    /// Standing height, m: the calf, thigh, torso and head lengths plus the ankle height.
+    pub fn stature_m(&self) -> Real {
+        self.chain_m() / (1.0 - ANKLE_HEIGHT_FRACTION)
+    }
+
+    /// The calf, thigh, torso and head lengths, m.
+    fn chain_m(&self) -> Real {
         let l = &self.lengths_m;
-        ANKLE_HEIGHT_FRACTION / (1.0 - ANKLE_HEIGHT_FRACTION)
-            * (l.calf + l.thigh + l.torso + l.head)
+        l.calf + l.thigh + l.torso + l.head
+    }
+
+    /// The same body `factor` times as large: every length, radius and width scaled alike.
+    pub fn scaled(&self, factor: Real) -> Self {
+        let (l, r) = (&self.lengths_m, &self.radii_m);
+        Self {
+            lengths_m: SegmentLengths {
+                torso: l.torso * factor,
+                head: l.head * factor,
+                upper_arm: l.upper_arm * factor,
+                lower_arm: l.lower_arm * factor,
+                thigh: l.thigh * factor,
+                calf: l.calf * factor,
+            },
+            radii_m: SegmentRadii {
+                torso: r.torso * factor,
+                head: r.head * factor,
+                upper_arm: r.upper_arm * factor,
+                lower_arm: r.lower_arm * factor,
+                thigh: r.thigh * factor,
+                calf: r.calf * factor,
+            },
+            shoulder_width_m: self.shoulder_width_m * factor,
+            hip_width_m: self.hip_width_m * factor,
+        }
     }
 
     /// Checks that every measurement is finite and in a human range (lengths 0.01–2 m,
@@ -189,5 +223,21 @@ mod tests {
         shape.lengths_m.thigh = -0.4;
         let err = BodyModel::new(shape).unwrap_err();
         assert!(err.to_string().contains("body.lengths_m.thigh"), "{err}");
+    }
+
+    #[test]
+    fn a_scaled_body_has_the_scaled_stature_and_ankle_height() {
+        let shape = BodyShape::default();
+        let half = shape.scaled(0.5);
+        assert!((half.stature_m() - 0.5 * shape.stature_m()).abs() < 1e-12);
+        assert!((half.ankle_height_m() - 0.5 * shape.ankle_height_m()).abs() < 1e-12);
+        assert!((half.radii_m.thigh - 0.5 * shape.radii_m.thigh).abs() < 1e-12);
+        assert!((half.hip_width_m - 0.5 * shape.hip_width_m).abs() < 1e-12);
+        // Table 2: 0.40 + 0.43 + 0.46 + 0.30 m of chain over 0.961 of the stature.
+        assert!((shape.stature_m() - 1.59 / 0.961).abs() < 1e-9);
+        assert!(
+            (shape.stature_m() - shape.ankle_height_m() - 1.59).abs() < 1e-9,
+            "the stature is the chain plus the ankle height"
+        );
     }
 }

@@ -188,13 +188,6 @@ pub fn placed(state: &BodyState, yaw_rad: Real) -> BodyState {
     s
 }
 
-/// Standing height of `model`'s body, m.
-fn stature_m(model: &BodyModel) -> Real {
-    let shape = model.shape();
-    let l = &shape.lengths_m;
-    l.calf + l.thigh + l.torso + l.head + shape.ankle_height_m()
-}
-
 /// The view descriptor of `model` in `state` seen by `camera` (see the [module docs](self))
 /// into `out`; `false` when a joint is behind the camera.
 pub fn view_descriptor(
@@ -209,7 +202,7 @@ pub fn view_descriptor(
     if pelvis.z <= 0.0 {
         return false;
     }
-    let scale = REFERENCE_STATURE_M / stature_m(model);
+    let scale = REFERENCE_STATURE_M / model.shape().stature_m();
     let (u0, v0) = (pelvis.x / pelvis.z, pelvis.y / pelvis.z);
     for (j, o) in joints.iter().zip(out.chunks_exact_mut(3)) {
         let p = camera.to_camera(j);

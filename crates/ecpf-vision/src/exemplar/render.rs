@@ -164,6 +164,7 @@ fn describe(
         },
         distance_m: pelvis.coords.norm(),
         focal_px: 0.5 * (k.fx + k.fy),
+        stature_m: model.shape().stature_m(),
     };
     Ok(Some(Exemplar {
         points,

@@ -12,8 +12,9 @@ use crate::shape_context::{
 /// First bytes of an exemplar file.
 pub const EXEMPLAR_MAGIC: &[u8; 8] = b"ECPFEXM\0";
 
-/// Version of the exemplar file format written by this crate.
-pub const EXEMPLAR_FORMAT_VERSION: u32 = 1;
+/// Version of the exemplar file format written by this crate (2: each exemplar's view holds
+/// the stature of the body it shows).
+pub const EXEMPLAR_FORMAT_VERSION: u32 = 2;
 
 /// Largest number of points per exemplar accepted when reading (a hundred times the
 /// 100 points exemplars are sampled with). The whole file is bounded too: loading computes
@@ -42,6 +43,10 @@ pub struct ExemplarView {
     pub distance_m: Real,
     /// Focal length of the camera it was rendered with, px.
     pub focal_px: Real,
+    /// Standing height of the body it shows, m ([`ecpf_core::BodyShape::stature_m`]): a
+    /// frame's person of another stature looks larger or smaller by their ratio at the same
+    /// distance.
+    pub stature_m: Real,
 }
 
 impl ExemplarView {
@@ -192,6 +197,7 @@ impl ExemplarSet {
             w.f64(e.view.elevation_rad);
             w.f64(e.view.distance_m);
             w.f64(e.view.focal_px);
+            w.f64(e.view.stature_m);
             for v in e.pose.iter() {
                 w.f64(*v);
             }
@@ -235,7 +241,7 @@ impl ExemplarSet {
             return Err(VisionError::InvalidParameter {
                 name: "exemplar file version",
                 value: version.to_string(),
-                expected: "version 1 (rebuild the set with `ecpf exemplars build`)",
+                expected: "version 2 (rebuild the set with `ecpf exemplars build`)",
             });
         }
         let body_end = bytes.len() - 8;
@@ -315,6 +321,7 @@ impl ExemplarSet {
                 elevation_rad: r.f64()?,
                 distance_m: r.f64()?,
                 focal_px: r.f64()?,
+                stature_m: r.f64()?,
             };
             let mut pose = BodyState::zeros();
             for v in pose.iter_mut() {
@@ -346,11 +353,13 @@ impl ExemplarSet {
                 && view.distance_m > 0.0
                 && view.focal_px > 0.0
                 && view.distance_m.is_finite()
-                && view.focal_px.is_finite();
+                && view.focal_px.is_finite()
+                && view.stature_m > 0.0
+                && view.stature_m.is_finite();
             if !finite {
                 return Err(corrupt(
                     r.pos,
-                    "finite numbers and a positive distance and focal length in every exemplar",
+                    "finite numbers and a positive distance, focal length and stature in every exemplar",
                 ));
             }
             exemplars.push(Exemplar {
@@ -474,6 +483,7 @@ mod tests {
                 elevation_rad: 0.1,
                 distance_m: 5.0,
                 focal_px: 500.0,
+                stature_m: 1.7,
             },
             pose: BodyState::zeros(),
             pelvis_in_camera: [1.0, 0.0, 0.0, 0.0],

@@ -236,19 +236,29 @@ impl ImageLikelihood {
         if cameras.is_empty() {
             return Err(VisionError::Empty { what: "cameras" });
         }
-        let rest = model.rest_joints();
-        let lowest_ankle = rest[Joint::LAnkle.index()]
-            .z
-            .min(rest[Joint::RAnkle.index()].z);
-        Ok(Self {
-            standing_ankle_m: model.shape().ankle_height_m(),
-            standing_leg_m: rest[Joint::Pelvis.index()].z - lowest_ankle,
+        let mut likelihood = Self {
+            standing_ankle_m: 0.0,
+            standing_leg_m: 0.0,
             model,
             cameras,
             params,
             travel_on_ground: None,
             joint_prior: None,
-        })
+        };
+        likelihood.set_model(likelihood.model.clone());
+        Ok(likelihood)
+    }
+
+    /// Replaces the body model (a stature read from the frames), with the floor prior's
+    /// standing heights.
+    pub fn set_model(&mut self, model: BodyModel) {
+        let rest = model.rest_joints();
+        let lowest_ankle = rest[Joint::LAnkle.index()]
+            .z
+            .min(rest[Joint::RAnkle.index()].z);
+        self.standing_ankle_m = model.shape().ankle_height_m();
+        self.standing_leg_m = rest[Joint::Pelvis.index()].z - lowest_ankle;
+        self.model = model;
     }
 
     /// The cameras.

@@ -43,6 +43,14 @@
 //! (no `initial_pose`, no `--init gt`), frames wait for a confident exemplar estimate and
 //! produce no estimate.
 //!
+//! # A subject of unknown size
+//!
+//! Given a body whose measurements are a guess (a sequence without `body`),
+//! [`Tracker::with_stature_from_frames`] has the exemplar estimate read the subject's stature
+//! from the frames (the shape's size against the floor's distance, see [`PoseEstimator`]) and
+//! scales the whole body to it before each frame where the two differ by more than
+//! [`STATURE_TOLERANCE`].
+//!
 //! # Diagnosis: the exemplar estimate from a reference
 //!
 //! How much each part of `x̂_matched,t` limits the filter is measured by replacing that part
@@ -83,6 +91,10 @@ use crate::estimate::ExemplarMatcher;
 use crate::likelihood::{ImageLikelihood, ViewObservation};
 use crate::pose::{PoseEstimate, PoseEstimator, PosePrior};
 use observe::observe_into;
+
+/// Relative difference between the stature read from the frames and the body's beyond which
+/// [`Tracker::with_stature_from_frames`] rescales the body.
+pub const STATURE_TOLERANCE: Real = 0.02;
 
 enum Filter {
     Pf(Box<ParticleFilter<STATE_DIM>>),
@@ -167,6 +179,39 @@ impl Tracker {
             exemplar_reference: None,
             last_time_s: None,
         })
+    }
+
+    /// Whether EC-PF reads the subject's stature from the frames (default: no), for a subject
+    /// whose measurements are not known (a sequence without `body`): the body given to
+    /// [`Tracker::new`] is then scaled, all of it alike, to the stature the exemplar estimate
+    /// reads ([`PoseEstimator::stature_estimate_m`]) whenever the two differ by more than
+    /// [`STATURE_TOLERANCE`], before the frame is tracked. No effect without exemplars.
+    pub fn with_stature_from_frames(mut self, on: bool) -> Self {
+        self.estimator = self
+            .estimator
+            .take()
+            .map(|e| e.with_stature_from_frames(on));
+        self
+    }
+
+    /// Scales the body to the stature read from the frames (see
+    /// [`Tracker::with_stature_from_frames`]). The particles keep their states: the next
+    /// exemplar move carries the pelvis to the new body's height.
+    fn follow_stature(&mut self) -> Result<()> {
+        let Some(read_m) = self.estimator.as_ref().and_then(|e| e.stature_estimate_m()) else {
+            return Ok(());
+        };
+        let current_m = self.model.shape().stature_m();
+        if (read_m / current_m - 1.0).abs() <= STATURE_TOLERANCE {
+            return Ok(());
+        }
+        let model = BodyModel::new(self.model.shape().scaled(read_m / current_m))?;
+        self.likelihood.set_model(model.clone());
+        if let Some(e) = self.estimator.as_mut() {
+            e.set_model(model.clone());
+        }
+        self.model = model;
+        Ok(())
     }
 
     /// The configuration.
@@ -268,6 +313,7 @@ impl Tracker {
 
     fn step_over(&mut self, views: &[ViewInput<'_>], intervals: Real) -> Result<FrameResult> {
         self.frames += 1;
+        self.follow_stature()?;
         let travel_on_ground = self.travel_on_ground();
         self.likelihood.set_travel_on_ground(travel_on_ground);
         let cameras = self.likelihood.cameras();

@@ -4,7 +4,9 @@
 //!
 //! A row is one filter on one take under one condition: the initialisation (`--init gt` or
 //! `--init auto`) and whether the tracker is given the subject's measurements (the sequence's
-//! `body`) or has to do with the paper's Table 2 body. EC-PF runs 500 particles, the classic PF
+//! `body`) or has to do without: the paper's Table 2 body, which EC-PF scales to the stature it
+//! reads from the frames ([`ecpf_vision::Tracker::with_stature_from_frames`]) and the baselines
+//! keep as it is. EC-PF runs 500 particles, the classic PF
 //! 500 and the APF 100 × 5 layers: the same likelihood evaluations a frame.
 
 use std::path::{Path, PathBuf};
@@ -205,7 +207,8 @@ pub struct Condition {
     pub filter: FilterKind,
     /// Started from the ground truth (`true`) or automatically.
     pub init_gt: bool,
-    /// Given the sequence's body (`true`) or the paper's Table 2 body.
+    /// Given the sequence's body (`true`) or not: the paper's Table 2 body, scaled by EC-PF to
+    /// the stature read from the frames.
     pub body_given: bool,
 }
 
@@ -317,7 +320,8 @@ pub fn run_take(
     let matcher = needs
         .then(|| ExemplarMatcher::new(Arc::clone(exemplars), *matching))
         .transpose()?;
-    let mut tracker = Tracker::new(config, model, vec![info.cameras[0].clone()], matcher)?;
+    let mut tracker = Tracker::new(config, model, vec![info.cameras[0].clone()], matcher)?
+        .with_stature_from_frames(!condition.body_given);
     let frames: Vec<i64> = info.frame_numbers().collect();
     let mut sink = RowSink::default();
     let options = RunOptions {
@@ -370,7 +374,7 @@ pub fn suite_table(rows: &[SuiteRow]) -> String {
             r.take,
             c.filter.name(),
             if c.init_gt { "gt" } else { "auto" },
-            if c.body_given { "given" } else { "Table 2" },
+            if c.body_given { "given" } else { "from frames" },
             mm(r.mean_mm),
             mm(r.posture_mm),
             mm(r.depth_mm),

@@ -172,6 +172,7 @@ impl EvalTake {
             frame_count: truth.len(),
             cameras: vec![camera.clone()],
             body,
+            body_given: true,
             initial_pose: None,
             background_count: EVAL_BACKGROUND_FRAMES,
             has_masks: false,

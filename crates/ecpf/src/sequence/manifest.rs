@@ -217,6 +217,7 @@ pub(super) struct CheckedManifest {
     pub(super) cameras: Vec<Camera>,
     pub(super) files: Vec<CameraFiles>,
     pub(super) body: BodyShape,
+    pub(super) body_given: bool,
     pub(super) initial_pose: Option<BodyState>,
     pub(super) has_masks: bool,
     pub(super) has_background: bool,
@@ -316,6 +317,7 @@ impl Manifest {
             });
         }
 
+        let body_given = self.body.is_some();
         let body = self.body.unwrap_or_default();
         body.validate().map_err(|source| Error::Core {
             path: manifest_path.to_path_buf(),
@@ -374,6 +376,7 @@ impl Manifest {
             cameras,
             files,
             body,
+            body_given,
             initial_pose,
             has_masks,
             has_background,

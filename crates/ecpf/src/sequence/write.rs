@@ -337,7 +337,7 @@ pub(super) fn write_into(
         frame_count: Some(frames.len() as u64),
         cameras,
         ground_truth: info.has_ground_truth.then(|| GROUND_TRUTH_FILE.to_string()),
-        body: Some(info.body),
+        body: info.body_given.then_some(info.body),
         initial_pose: info
             .initial_pose
             .filter(|_| first == info.frame_start)

@@ -147,6 +147,7 @@ impl SyntheticTake {
             frame_count: states.len(),
             cameras,
             body: *model.shape(),
+            body_given: true,
             initial_pose: states.first().copied(),
             background_count: BACKGROUND_FRAMES,
             has_masks: true,
