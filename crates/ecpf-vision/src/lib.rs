@@ -45,10 +45,10 @@ pub use likelihood::{
 };
 pub use points::EdgePoint;
 pub use pose::{
-    CONTACT_MIN_READINGS, CONTACT_WINDOW, DEFAULT_PRIOR_COST_TOLERANCE,
-    EXEMPLAR_BONE_DEPTH_SIGMA_M, GROUND_AGREEMENT, PoseEstimate, PoseEstimator, PosePrior,
-    ROLL_TOLERANCE_RAD, SCALE_AGREEMENT, STANCE_HEIGHT_M, STATURE_MIN_READINGS, STATURE_RANGE_M,
-    STATURE_WINDOW, TRANSFER_SIGMA_PX, TRAVEL_MARGIN, root_aligned_distance, upright_turn_rad,
+    CONTACT_MIN_READINGS, DEFAULT_PRIOR_COST_TOLERANCE, EXEMPLAR_BONE_DEPTH_SIGMA_M,
+    GROUND_AGREEMENT, PoseEstimate, PoseEstimator, PosePrior, ROLL_TOLERANCE_RAD, SCALE_AGREEMENT,
+    STANCE_HEIGHT_M, STATURE_MIN_READINGS, STATURE_RANGE_M, TRANSFER_SIGMA_PX, TRAVEL_MARGIN,
+    root_aligned_distance, upright_turn_rad,
 };
 pub use progress::{Cancel, Progress, Silent, check_cancelled};
 pub use raster::{

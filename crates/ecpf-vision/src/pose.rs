@@ -40,13 +40,16 @@
 //! is read from the frames: each frame's estimate (the reading nearest the prior) gives the height
 //! at which its lower transferred ankle's ray meets the depth that the matched shape's size alone
 //! gives it ([`PoseEstimate::contact_height_m`]). That reading is noisy frame by frame (a few per
-//! cent of scale is tens of centimetres of height) and wrong in flight, but its median over the
-//! last [`CONTACT_WINDOW`] frames is steady, and the cue cuts there, kept between the floor and the
-//! standing ankle height ([`PoseEstimator::contact_cut_height_m`]; the standing height until
-//! [`CONTACT_MIN_READINGS`] frames have been read). On the built-in `walk` the median stays above
-//! the standing height, so the cut stays there (five-seed mean 61.0 mm with and without it); on the
-//! suite's hops it falls to 0–41 mm (hop-far 272 → 214 mm), and the suite went from 224.3 to 209.3
-//! mm (mean of four particle seeds, `--init gt`).
+//! cent of scale is tens of centimetres of height) and wrong in flight, but its median over every
+//! frame read so far is steady, and the cue cuts there, kept between the floor and the standing
+//! ankle height ([`PoseEstimator::contact_cut_height_m`]; the standing height until
+//! [`CONTACT_MIN_READINGS`] frames have been read). The median is over the whole take, not a
+//! recent window, because the contact's height is the subject's and the footage's, not the
+//! moment's: a 150-frame window let a long stop of the built-in `stopgo` (standing poses, whose
+//! shape reads farther than the strides the exemplars show) pull the cut to the floor and the
+//! body 30 mm farther (take 1: 129.5 against 85.6 mm). On the built-in `walk` the median stays
+//! above the standing height, so the cut stays there; on the suite's hops it falls to 0–41 mm
+//! (hop-far 272 → 214 mm when it came).
 //!
 //! # The subject's stature
 //!
@@ -60,13 +63,14 @@
 //! for that body over the floor's, less the feet ([`ecpf_core::body::ANKLE_HEIGHT_FRACTION`]
 //! of it: the exemplars' outlines end at the ankles, a person's at the soles).
 //! [`PoseEstimator::with_stature_from_frames`] collects them and
-//! [`PoseEstimator::stature_estimate_m`] gives their median over the last [`STATURE_WINDOW`]
-//! frames, after [`STATURE_MIN_READINGS`]; the tracker scales its body to it
+//! [`PoseEstimator::stature_estimate_m`] gives their median over the take so far, after
+//! [`STATURE_MIN_READINGS`]; the tracker scales its body to it
 //! ([`crate::Tracker::with_stature_from_frames`]). The same relation between the shape's size
 //! and the floor's distance cannot also calibrate the contact's height, so in this mode the cue
 //! cuts at the standing ankle height. On the evaluation suite (no `body`, Table 2's
-//! proportions, `--init gt`) this took the mean from 250.7 to 225 mm, against 207 mm with
-//! Table 2 scaled to each subject's true stature (`docs/EXPERIMENTS.md`).
+//! proportions, `--init gt`) this took the mean from 250.7 to 209 mm, against 207 mm with
+//! Table 2 scaled to each subject's true stature, and read every subject's stature within 4 %
+//! (`docs/EXPERIMENTS.md`).
 //!
 //! # Depths and the root
 //!
@@ -201,41 +205,84 @@ fn ground_scale(
     (weight > 0.0 && pelvis_z > 0.0).then(|| 1.0 / pelvis_z)
 }
 
-/// Frames over which [`PoseEstimator`] calibrates the height at which the floor cue cuts the
-/// lower transferred ankle's ray (see the module docs, "The height of the contact"): the
-/// median of the last this many frames' readings.
-pub const CONTACT_WINDOW: usize = 150;
-
 /// Readings of the contact's height needed before the calibration replaces the body's standing
 /// ankle height.
 pub const CONTACT_MIN_READINGS: usize = 20;
 
-/// The floor cue's cut height from the frames' contact heights (`readings`, the last
-/// [`CONTACT_WINDOW`]): their median kept between the floor and `standing_m` (the body's
-/// standing ankle height), or `standing_m` while there are fewer than
-/// [`CONTACT_MIN_READINGS`].
-fn contact_cut_height(readings: impl Iterator<Item = Real>, standing_m: Real) -> Real {
-    let finite: Vec<Real> = readings.filter(|h| h.is_finite()).collect();
-    if finite.len() < CONTACT_MIN_READINGS {
+/// The floor cue's cut height from the frames' contact heights so far: their median kept
+/// between the floor and `standing_m` (the body's standing ankle height), or `standing_m` while
+/// there are fewer than [`CONTACT_MIN_READINGS`].
+fn contact_cut_height(readings: &MillimetreMedian, standing_m: Real) -> Real {
+    if readings.len() < CONTACT_MIN_READINGS {
         return standing_m;
     }
-    median(finite.into_iter()).map_or(standing_m, |m| m.clamp(0.0, standing_m.max(0.0)))
+    readings
+        .median_m()
+        .map_or(standing_m, |m| m.clamp(0.0, standing_m.max(0.0)))
 }
 
-/// The median of the finite `values`; `None` when there is none.
-fn median(values: impl Iterator<Item = Real>) -> Option<Real> {
-    let mut sorted: Vec<Real> = values.filter(|v| v.is_finite()).collect();
-    if sorted.is_empty() {
-        return None;
+/// The median of every reading so far, to the millimetre, in constant memory whatever the
+/// take's length: a count per millimetre over a range, readings outside it counted at its
+/// nearer end (which moves the median only when they are half of them).
+#[derive(Debug, Clone)]
+struct MillimetreMedian {
+    lo_m: Real,
+    counts: Vec<u32>,
+    len: usize,
+}
+
+impl MillimetreMedian {
+    /// No reading yet, over `[lo_m, hi_m]`.
+    fn new(lo_m: Real, hi_m: Real) -> Self {
+        let bins = ((hi_m - lo_m) * 1000.0).ceil().max(1.0) as usize;
+        Self {
+            lo_m,
+            counts: vec![0; bins],
+            len: 0,
+        }
     }
-    sorted.sort_by(Real::total_cmp);
-    let n = sorted.len();
-    Some(0.5 * (sorted[(n - 1) / 2] + sorted[n / 2]))
+
+    /// Adds `value_m`; a value that is not finite is left out.
+    fn push(&mut self, value_m: Real) {
+        if !value_m.is_finite() {
+            return;
+        }
+        let last = self.counts.len() - 1;
+        let bin = ((value_m - self.lo_m) * 1000.0)
+            .floor()
+            .clamp(0.0, last as Real) as usize;
+        self.counts[bin] = self.counts[bin].saturating_add(1);
+        self.len += 1;
+    }
+
+    /// Readings added.
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Forgets every reading.
+    fn clear(&mut self) {
+        self.counts.fill(0);
+        self.len = 0;
+    }
+
+    /// The middle millimetre of the readings (the lower one of an even count), m; `None`
+    /// without readings.
+    fn median_m(&self) -> Option<Real> {
+        let wanted = self.len.div_ceil(2).max(1) as u64;
+        let mut seen = 0u64;
+        for (bin, &count) in self.counts.iter().enumerate() {
+            seen += u64::from(count);
+            if seen >= wanted && self.len > 0 {
+                return Some(self.lo_m + (bin as Real + 0.5) / 1000.0);
+            }
+        }
+        None
+    }
 }
 
-/// Frames over which [`PoseEstimator`] reads the subject's stature (see the module docs, "The
-/// subject's stature"): the median of the last this many frames' readings.
-pub const STATURE_WINDOW: usize = 150;
+/// The range of contact heights [`MillimetreMedian`] counts, m.
+const CONTACT_RANGE_M: (Real, Real) = (-1.0, 1.0);
 
 /// Stature readings needed before [`PoseEstimator::stature_estimate_m`] gives one.
 pub const STATURE_MIN_READINGS: usize = 20;
@@ -446,14 +493,13 @@ pub struct PoseEstimator {
     lifted: Vec<PoseEstimate>,
     prior_cost_tolerance: Real,
     ground_ankle_height_m: Option<Real>,
-    /// The last [`CONTACT_WINDOW`] frames' contact heights, oldest first.
-    contact_readings: std::collections::VecDeque<Real>,
+    /// Every contact height read so far.
+    contact_readings: MillimetreMedian,
     /// The height the floor cue cuts the lower ankle's ray at this frame.
     cut_height_m: Option<Real>,
     calibrate_contact: bool,
-    /// The last [`STATURE_WINDOW`] frames' stature readings, oldest first, when the stature
-    /// is read from the frames.
-    stature_readings: Option<std::collections::VecDeque<Real>>,
+    /// Every stature reading so far, when the stature is read from the frames.
+    stature_readings: Option<MillimetreMedian>,
 }
 
 impl PoseEstimator {
@@ -476,7 +522,7 @@ impl PoseEstimator {
             lifted: Vec::new(),
             prior_cost_tolerance: DEFAULT_PRIOR_COST_TOLERANCE,
             ground_ankle_height_m: Some(ankle_height_m),
-            contact_readings: std::collections::VecDeque::new(),
+            contact_readings: MillimetreMedian::new(CONTACT_RANGE_M.0, CONTACT_RANGE_M.1),
             cut_height_m: Some(ankle_height_m),
             calibrate_contact: true,
             stature_readings: None,
@@ -489,23 +535,24 @@ impl PoseEstimator {
     /// median, and the floor cue cuts at the standing ankle height (the contact's calibration
     /// would read the same relation between the shape's size and the floor twice).
     pub fn with_stature_from_frames(mut self, on: bool) -> Self {
-        self.stature_readings = on.then(std::collections::VecDeque::new);
+        self.stature_readings =
+            on.then(|| MillimetreMedian::new(STATURE_RANGE_M.0, STATURE_RANGE_M.1));
         self.cut_height_m = self.ground_ankle_height_m;
         self.contact_readings.clear();
         self
     }
 
-    /// The subject's stature read from the frames, m: the median of the last
-    /// [`STATURE_WINDOW`] readings, kept within [`STATURE_RANGE_M`]; `None` before
-    /// [`STATURE_MIN_READINGS`] frames have been read or when the stature is not read from
-    /// the frames.
+    /// The subject's stature read from the frames, m: the median of every reading so far (a
+    /// stature does not change over a take), to the millimetre, within [`STATURE_RANGE_M`];
+    /// `None` before [`STATURE_MIN_READINGS`] frames have been read or when the stature is not
+    /// read from the frames.
     pub fn stature_estimate_m(&self) -> Option<Real> {
         let readings = self.stature_readings.as_ref()?;
         if readings.len() < STATURE_MIN_READINGS {
             return None;
         }
         let (lo, hi) = STATURE_RANGE_M;
-        median(readings.iter().copied()).map(|m| m.clamp(lo, hi))
+        readings.median_m().map(|m| m.clamp(lo, hi))
     }
 
     /// Replaces the subject's body (a stature read from the frames): the floor cue's ankle
@@ -530,8 +577,7 @@ impl PoseEstimator {
 
     /// The height at which the floor cue cuts the lower transferred ankle's viewing ray, m:
     /// the body's standing ankle height until [`CONTACT_MIN_READINGS`] frames have been read,
-    /// then (with the calibration on) the median of the last [`CONTACT_WINDOW`] frames'
-    /// contact heights, kept between the floor and the standing ankle height. `None` when the
+    /// then (with the calibration on) the median of every frame's contact height so far, kept between the floor and the standing ankle height. `None` when the
     /// floor cue is off.
     pub fn contact_cut_height_m(&self) -> Option<Real> {
         self.cut_height_m
@@ -541,7 +587,7 @@ impl PoseEstimator {
         let standing = self.ground_ankle_height_m?;
         Some(
             if self.calibrate_contact && self.stature_readings.is_none() {
-                contact_cut_height(self.contact_readings.iter().copied(), standing)
+                contact_cut_height(&self.contact_readings, standing)
             } else {
                 standing
             },
@@ -699,10 +745,7 @@ impl PoseEstimator {
         if let Some(h) = chosen.as_ref().and_then(|e| e.contact_height_m)
             && h.is_finite()
         {
-            if self.contact_readings.len() == CONTACT_WINDOW {
-                self.contact_readings.pop_front();
-            }
-            self.contact_readings.push_back(h);
+            self.contact_readings.push(h);
             self.cut_height_m = self.calibrated_cut_height();
         }
         if let (Some(readings), Some(h)) = (
@@ -710,10 +753,7 @@ impl PoseEstimator {
             chosen.as_ref().and_then(|e| e.stature_reading_m),
         ) && h.is_finite()
         {
-            if readings.len() == STATURE_WINDOW {
-                readings.pop_front();
-            }
-            readings.push_back(h);
+            readings.push(h);
         }
         Ok(chosen)
     }
@@ -916,19 +956,44 @@ mod tests {
     #[test]
     fn the_cut_height_is_the_readings_median_between_the_floor_and_the_ankle() {
         let standing = 0.06;
-        let few = [0.01; CONTACT_MIN_READINGS - 1];
-        assert_eq!(contact_cut_height(few.into_iter(), standing), standing);
-        // Flight and noise on a third of the frames do not move the median.
-        let readings = (0..60).map(|i| match i % 3 {
+        let of = |values: &mut dyn Iterator<Item = Real>| {
+            let mut m = MillimetreMedian::new(CONTACT_RANGE_M.0, CONTACT_RANGE_M.1);
+            values.for_each(|v| m.push(v));
+            m
+        };
+        let few = of(&mut [0.01; CONTACT_MIN_READINGS - 1].into_iter());
+        assert_eq!(contact_cut_height(&few, standing), standing);
+        // Flight and noise on a third of the frames do not move the median (to the mm).
+        let readings = of(&mut (0..60).map(|i| match i % 3 {
             0 => 0.4,
-            1 => 0.02,
-            _ => 0.03,
-        });
-        assert!((contact_cut_height(readings, standing) - 0.03).abs() < 1e-12);
-        let low = (0..30).map(|_| -0.2);
-        assert_eq!(contact_cut_height(low, standing), 0.0);
-        let high = (0..30).map(|_| 0.3).chain([Real::NAN; 5]);
-        assert_eq!(contact_cut_height(high, standing), standing);
+            1 => 0.0215,
+            _ => 0.0305,
+        }));
+        assert!((contact_cut_height(&readings, standing) - 0.0305).abs() < 1e-9);
+        let low = of(&mut (0..30).map(|_| -0.2));
+        assert_eq!(contact_cut_height(&low, standing), 0.0);
+        let high = of(&mut (0..30).map(|_| 0.3).chain([Real::NAN; 5]));
+        assert_eq!(high.len(), 30);
+        assert_eq!(contact_cut_height(&high, standing), standing);
+    }
+
+    #[test]
+    fn the_running_median_counts_every_reading_in_fixed_memory() {
+        let mut m = MillimetreMedian::new(0.5, 3.0);
+        assert_eq!(m.median_m(), None);
+        for v in [1.7123, 1.6002, 9.0, 1.6502, -4.0] {
+            m.push(v);
+        }
+        // 1.6002, 1.6502, 1.7123 and two outside the range, at its ends: the middle is 1.6502.
+        assert_eq!(m.len(), 5);
+        assert!((m.median_m().unwrap() - 1.6505).abs() < 1e-9);
+        for _ in 0..10_000 {
+            m.push(1.7002);
+        }
+        assert!((m.median_m().unwrap() - 1.7005).abs() < 1e-9);
+        assert_eq!(m.counts.len(), 2500);
+        m.clear();
+        assert_eq!((m.len(), m.median_m()), (0, None));
     }
 
     #[test]
