@@ -21,8 +21,9 @@ use crate::error::{Result, VisionError};
 use crate::exemplar::set::ExemplarSet;
 use crate::points::EdgePoint;
 use crate::shape_context::{
-    PackedShapeContexts, SampleScratch, ShapeContextParams, ShapeContextScratch, ShapeContexts,
-    cost_matrix_into, sample_edge_points_with, select_representatives, shortlist,
+    GroupBounds, PackedShapeContexts, SampleScratch, ShapeContextParams, ShapeContextScratch,
+    ShapeContexts, capped_cost_matrix_into, sample_edge_points_with, select_representatives,
+    shortlist,
 };
 use crate::shapeme::{ShapemeCodebook, chi_squared};
 use crate::tps::ThinPlateSpline;
@@ -636,6 +637,8 @@ impl ExemplarMatcher {
 struct MatchScratch {
     /// The exemplar's shape contexts, unpacked.
     exemplar: ShapeContexts,
+    /// Their group sums, for the bounds that spare eq. (11) where a cost reaches the cap.
+    exemplar_groups: GroupBounds,
     solver: AssignmentSolver,
     cost: Vec<f64>,
     matching: Matching,
@@ -654,13 +657,18 @@ fn match_exemplar(
     let n = frame.points.len();
     set.contexts()[index].unpack_into(&mut scratch.exemplar);
     let m = scratch.exemplar.len();
-    cost_matrix_into(&frame.contexts, &scratch.exemplar, &mut scratch.cost)?;
     // Normalise eq. (11) by the number of other points in a histogram, so costs do not grow
-    // with the sample count.
+    // with the sample count. Costs at or above twice the outlier cost all mean "both
+    // unmatched" to the assignment, so they are capped there, which spares most of eq. (11).
     let scale = 1.0 / (n.max(m).saturating_sub(1).max(1)) as f64;
-    for c in &mut scratch.cost {
-        *c *= scale;
-    }
+    capped_cost_matrix_into(
+        &frame.contexts,
+        &scratch.exemplar,
+        scale,
+        2.0 * params.outlier_cost,
+        &mut scratch.exemplar_groups,
+        &mut scratch.cost,
+    )?;
     match_with_outliers(
         &mut scratch.solver,
         &scratch.cost,

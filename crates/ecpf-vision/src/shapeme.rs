@@ -14,7 +14,8 @@
 //! rayon (every descriptor is assigned independently; sums run in index order).
 
 use crate::shape_context::{
-    PackedShapeContexts, ShapeContexts, bin_layout_mismatch, descriptor_cost,
+    GroupBounds, PackedShapeContexts, ShapeContexts, bin_layout_mismatch, descriptor_cost,
+    group_layout, group_sums_into,
 };
 use crate::simd::avx2_dispatch;
 use crate::{Result, VisionError};
@@ -38,6 +39,35 @@ pub struct ShapemeCodebook {
     centers: Vec<f32>,
     /// `k × bins` bin norms of the centres.
     norms: Vec<f32>,
+    /// The centres' sums per (ring, angular group): with a descriptor's own, they give the
+    /// lower bounds of eq. (11) that prune the search for its nearest centre (exactly, as in
+    /// [`crate::shortlist`]).
+    bounds: GroupBounds,
+}
+
+/// Descriptors given as contiguous bin vectors, bin norms and group sums (in the planar
+/// layout of [`group_sums_into`]).
+#[derive(Clone, Copy)]
+struct Descriptors<'a> {
+    bins: usize,
+    /// Groups per descriptor, and the length of each planar block of their sums.
+    groups_stride: (usize, usize),
+    data: &'a [f32],
+    norms: &'a [f32],
+    groups: &'a [f32],
+}
+
+impl<'a> Descriptors<'a> {
+    /// Descriptor `i`'s bin vectors, bin norms and group sums.
+    #[inline(always)]
+    fn get(&self, i: usize) -> (&'a [f32], &'a [f32], &'a [f32]) {
+        let (b, g) = (self.bins, 3 * self.groups_stride.1);
+        (
+            &self.data[i * 2 * b..(i + 1) * 2 * b],
+            &self.norms[i * b..(i + 1) * b],
+            &self.groups[i * g..(i + 1) * g],
+        )
+    }
 }
 
 impl ShapemeCodebook {
@@ -105,14 +135,25 @@ impl ShapemeCodebook {
             angular_bins: first.angular_bins(),
             centers: Vec::new(),
             norms: Vec::new(),
+            bounds: GroupBounds::default(),
         };
         if bins == 0 {
             return Ok(book);
         }
-        book.seed_plus_plus(&data, &norms, count, k, seed);
+        let mut groups = Vec::new();
+        group_sums_into(
+            &data,
+            &norms,
+            book.radial_bins,
+            book.angular_bins,
+            &mut groups,
+        );
+        let training = book.descriptors(&data, &norms, &groups);
+        book.seed_plus_plus(&training, count, k, seed);
+        book.refresh_bounds();
         let mut assigned = vec![usize::MAX; count];
         for _ in 0..LLOYD_ITERATIONS {
-            let next = book.assign_all(&data, &norms, count);
+            let next = book.assign_all(&training, count);
             if next == assigned {
                 break;
             }
@@ -132,58 +173,79 @@ impl ShapemeCodebook {
         self.len() == 0
     }
 
-    /// The shapeme nearest (eq. 11) to a descriptor given as bin vectors and bin norms (ties
-    /// go to the lower index).
-    fn nearest(&self, data: &[f32], norms: &[f32]) -> usize {
-        nearest_center(&self.centers, &self.norms, self.bins, data, norms)
+    /// Descriptors of this codebook's bin layout.
+    fn descriptors<'a>(
+        &self,
+        data: &'a [f32],
+        norms: &'a [f32],
+        groups: &'a [f32],
+    ) -> Descriptors<'a> {
+        Descriptors {
+            bins: self.bins,
+            groups_stride: group_layout(self.radial_bins, self.angular_bins),
+            data,
+            norms,
+            groups,
+        }
     }
 
-    /// Nearest shapeme of each of `count` descriptors.
-    fn assign_all(&self, data: &[f32], norms: &[f32], count: usize) -> Vec<usize> {
-        let b = self.bins;
-        let one = |i: usize| {
-            self.nearest(
-                &data[i * 2 * b..(i + 1) * 2 * b],
-                &norms[i * b..(i + 1) * b],
-            )
+    /// Nearest shapeme (eq. 11; ties to the lower index) of each of `count` descriptors.
+    fn assign_all(&self, descriptors: &Descriptors<'_>, count: usize) -> Vec<usize> {
+        let centers = self.descriptors(&self.centers, &self.norms, &[]);
+        let one = |bounds: &mut Vec<f32>, i: usize| {
+            let (data, norms, groups) = descriptors.get(i);
+            nearest_center(&centers, &self.bounds, data, norms, groups, bounds)
         };
         #[cfg(feature = "rayon")]
-        let out = (0..count).into_par_iter().map(one).collect();
+        let out = (0..count).into_par_iter().map_init(Vec::new, one).collect();
         #[cfg(not(feature = "rayon"))]
-        let out = (0..count).map(one).collect();
+        let out = {
+            let mut bounds = Vec::new();
+            (0..count).map(|i| one(&mut bounds, i)).collect()
+        };
         out
     }
 
     /// k-means++ seeding: the first centre and each next one drawn with probability
     /// proportional to the distance to the nearest centre so far, from a SplitMix64 stream.
-    fn seed_plus_plus(&mut self, data: &[f32], norms: &[f32], count: usize, k: usize, seed: u64) {
-        let b = self.bins;
+    /// A descriptor is compared with a new centre only where the lower bound of eq. (11) is
+    /// below its distance to the nearest centre so far, which gives the same draws.
+    fn seed_plus_plus(&mut self, training: &Descriptors<'_>, count: usize, k: usize, seed: u64) {
         let mut draw = seed;
         let mut uniform = || {
             draw = ecpf_core::rng::splitmix64(draw);
             (draw >> 11) as f64 / (1u64 << 53) as f64
         };
         let push = |book: &mut Self, i: usize| {
-            book.centers
-                .extend_from_slice(&data[i * 2 * b..(i + 1) * 2 * b]);
-            book.norms.extend_from_slice(&norms[i * b..(i + 1) * b]);
+            let (data, norms, _) = training.get(i);
+            book.centers.extend_from_slice(data);
+            book.norms.extend_from_slice(norms);
         };
+        // The bounds of every training descriptor against the newest centre.
+        let (groups, stride) = training.groups_stride;
+        let mut all = GroupBounds::default();
+        all.fill_planar(training.groups, count, groups, stride);
+        let mut bounds = Vec::new();
         let first = ((uniform() * count as f64) as usize).min(count - 1);
         push(self, first);
+        let mut last = first;
         let mut nearest_d = vec![f32::INFINITY; count];
         for _ in 1..k {
-            let c = self.len() - 1;
-            let (cd, cn) = (
-                &self.centers[c * 2 * b..(c + 1) * 2 * b],
-                &self.norms[c * b..(c + 1) * b],
-            );
-            for (i, d) in nearest_d.iter_mut().enumerate() {
-                let e = descriptor_cost(
-                    &data[i * 2 * b..(i + 1) * 2 * b],
-                    &norms[i * b..(i + 1) * b],
-                    cd,
-                    cn,
-                );
+            let (cd, cn) = {
+                let c = self.len() - 1;
+                let b = self.bins;
+                (
+                    &self.centers[c * 2 * b..(c + 1) * 2 * b],
+                    &self.norms[c * b..(c + 1) * b],
+                )
+            };
+            all.bounds_into(training.get(last).2, stride, &mut bounds);
+            for (i, (d, &lb)) in nearest_d.iter_mut().zip(&bounds).enumerate() {
+                if lb >= *d {
+                    continue; // the new centre is no nearer
+                }
+                let (data, norms, _) = training.get(i);
+                let e = descriptor_cost(data, norms, cd, cn);
                 if e < *d {
                     *d = e;
                 }
@@ -202,7 +264,22 @@ impl ShapemeCodebook {
                 }
             }
             push(self, pick);
+            last = pick;
         }
+    }
+
+    /// Recomputes the centres' group sums for the bounds of the nearest-centre search.
+    fn refresh_bounds(&mut self) {
+        let mut planar = Vec::new();
+        group_sums_into(
+            &self.centers,
+            &self.norms,
+            self.radial_bins,
+            self.angular_bins,
+            &mut planar,
+        );
+        let (groups, stride) = group_layout(self.radial_bins, self.angular_bins);
+        self.bounds.fill_planar(&planar, self.len(), groups, stride);
     }
 
     /// Moves every centre to the mean bin vectors of its members (empty clusters stay).
@@ -239,6 +316,7 @@ impl ShapemeCodebook {
                 self.norms[c * self.bins + j] = (x * x + y * y).sqrt();
             }
         }
+        self.refresh_bounds();
     }
 
     /// The shapeme histogram of `contexts` into `out` (`len()` entries summing to 1; all zero
@@ -263,7 +341,9 @@ impl ShapemeCodebook {
         }
         // Counts first (integers, so the order of the parallel assignment does not matter),
         // then one division each.
-        let nearest = self.assign_all(contexts.data(), contexts.norms(), contexts.len());
+        let descriptors =
+            self.descriptors(contexts.data(), contexts.norms(), contexts.group_norms());
+        let nearest = self.assign_all(&descriptors, contexts.len());
         let mut counts = vec![0u32; self.len()];
         for c in nearest {
             counts[c] += 1;
@@ -276,24 +356,43 @@ impl ShapemeCodebook {
     }
 }
 
-/// The index of the centre (bin vectors `centers`, bin norms `center_norms`, `bins` bins each)
-/// nearest by eq. (11) to the descriptor `data`, `norms`; ties go to the lower index.
+/// The index of the centre (of `centers`, whose group sums are `center_bounds`) nearest by
+/// eq. (11) to the descriptor `data`, `norms` (planar group sums `groups`); ties go to the
+/// lower index. The lower bound of every centre is computed first (into `bounds`), the centre
+/// with the least bound is compared first, and the others only where their bound does not
+/// exceed the nearest distance so far: the same index as comparing every centre, for less
+/// than half the work.
 #[inline(always)]
 fn nearest_center_kernel(
-    centers: &[f32],
-    center_norms: &[f32],
-    bins: usize,
+    centers: &Descriptors<'_>,
+    center_bounds: &GroupBounds,
     data: &[f32],
     norms: &[f32],
+    groups: &[f32],
+    bounds: &mut Vec<f32>,
 ) -> usize {
+    center_bounds.bounds_into(groups, centers.groups_stride.1, bounds);
+    let Some(first) = (0..bounds.len()).min_by(|&a, &b| bounds[a].total_cmp(&bounds[b])) else {
+        return 0;
+    };
+    let cost = |c: usize| {
+        let (cd, cn) = (
+            &centers.data[c * 2 * centers.bins..(c + 1) * 2 * centers.bins],
+            &centers.norms[c * centers.bins..(c + 1) * centers.bins],
+        );
+        descriptor_cost(data, norms, cd, cn)
+    };
     let mut best = (f32::INFINITY, 0);
-    for (c, (cd, cn)) in centers
-        .chunks_exact(2 * bins)
-        .zip(center_norms.chunks_exact(bins))
-        .enumerate()
-    {
-        let d = descriptor_cost(data, norms, cd, cn);
-        if d < best.0 {
+    let d = cost(first);
+    if d < best.0 {
+        best = (d, first);
+    }
+    for (c, &lb) in bounds.iter().enumerate() {
+        if c == first || lb > best.0 {
+            continue;
+        }
+        let d = cost(c);
+        if d < best.0 || (d == best.0 && c < best.1) {
             best = (d, c);
         }
     }
@@ -303,11 +402,12 @@ fn nearest_center_kernel(
 avx2_dispatch! {
     /// [`nearest_center_kernel`], with AVX2 where the CPU has it.
     fn nearest_center(
-        centers: &[f32],
-        center_norms: &[f32],
-        bins: usize,
+        centers: &Descriptors<'_>,
+        center_bounds: &GroupBounds,
         data: &[f32],
         norms: &[f32],
+        groups: &[f32],
+        bounds: &mut Vec<f32>,
     ) -> usize = nearest_center_kernel;
 }
 

@@ -106,6 +106,10 @@ pub(super) fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
     } else {
         None
     };
+    let matcher = exemplars
+        .as_ref()
+        .map(|set| setup.matcher(set))
+        .transpose()?;
     let mut rows = Vec::new();
     for (filter, cameras) in &runs {
         let mut config = setup.config.tracker.clone();
@@ -125,10 +129,8 @@ pub(super) fn compare_command(args: &CompareArgs) -> anyhow::Result<ExitCode> {
         for (condition, frames) in conditions.iter().zip(&selections) {
             // The baselines get no exemplars unless they need them to start: they are never
             // re-initialised from the exemplar estimate.
-            let exemplars = exemplars
-                .as_ref()
-                .filter(|_| setup.needs_exemplars(*filter));
-            let mut tracker = setup.tracker(&config, cameras, exemplars)?;
+            let matcher = matcher.as_ref().filter(|_| setup.needs_exemplars(*filter));
+            let mut tracker = setup.tracker(&config, cameras, matcher)?;
             let started = std::time::Instant::now();
             let options = RunOptions {
                 init: setup.init,

@@ -241,7 +241,11 @@ pub(super) fn run_command(args: &RunArgs) -> anyhow::Result<ExitCode> {
     } else {
         None
     };
-    let mut tracker = setup.tracker(&tracker_config, &cameras, exemplars.as_ref())?;
+    let matcher = exemplars
+        .as_ref()
+        .map(|set| setup.matcher(set))
+        .transpose()?;
+    let mut tracker = setup.tracker(&tracker_config, &cameras, matcher.as_ref())?;
     // The speed is the run's, without the exemplar set's loading.
     let start = std::time::Instant::now();
     both.start = start;

@@ -89,17 +89,20 @@ impl Setup {
             || (self.init == InitMode::Auto && self.info.initial_pose.is_none())
     }
 
+    /// The exemplar matcher over `set` with the configuration's matching settings. Its shapeme
+    /// codebook is learned here, once; every tracker of the command gets a copy.
+    pub(super) fn matcher(&self, set: &Arc<ExemplarSet>) -> anyhow::Result<ExemplarMatcher> {
+        ExemplarMatcher::new(Arc::clone(set), self.config.matching).map_err(bad)
+    }
+
     pub(super) fn tracker(
         &self,
         tracker_config: &TrackerConfig,
         cameras: &[usize],
-        exemplars: Option<&Arc<ExemplarSet>>,
+        matcher: Option<&ExemplarMatcher>,
     ) -> anyhow::Result<Tracker> {
         tracker_config.validate().map_err(bad)?;
-        let matcher = exemplars
-            .map(|set| ExemplarMatcher::new(Arc::clone(set), self.config.matching))
-            .transpose()
-            .map_err(bad)?;
+        let matcher = matcher.cloned();
         let model = BodyModel::new(self.info.body).map_err(bad)?;
         let rig: Vec<_> = cameras
             .iter()

@@ -3,6 +3,7 @@
 //! ([`cost_matrix_into`]), the cost that the bipartite matching of eq. (12) minimises.
 
 use super::ShapeContexts;
+use super::pruning::GroupBounds;
 use crate::simd::avx2_dispatch;
 use crate::{Result, VisionError};
 
@@ -111,6 +112,97 @@ pub fn cost_matrix_into(a: &ShapeContexts, b: &ShapeContexts, out: &mut Vec<f64>
     Ok(())
 }
 
+/// [`cost_matrix_into`]'s matrix scaled by `scale` (> 0) and capped at `cap`:
+/// `out[i * b.len() + j] = min(scale · d(a_i, b_j), cap)`, the values `min` would give, with
+/// eq. (11) evaluated only for the pairs whose lower bound from the group sums
+/// ([`GroupBounds`], of `b` into `b_groups`) stays under the cap. This is what an assignment
+/// with outliers ([`crate::match_with_outliers`]) reads, where every cost at or above twice
+/// the outlier cost stands for "both unmatched". Rows are split over rayon as in
+/// [`cost_matrix_into`].
+///
+/// # Errors
+/// As [`cost_matrix_into`].
+pub(crate) fn capped_cost_matrix_into(
+    a: &ShapeContexts,
+    b: &ShapeContexts,
+    scale: f64,
+    cap: f64,
+    b_groups: &mut GroupBounds,
+    out: &mut Vec<f64>,
+) -> Result<()> {
+    out.clear();
+    a.check_compatible(b, "shape context bins")?;
+    let (n, m) = (a.len(), b.len());
+    if n == 0 || m == 0 {
+        return Ok(());
+    }
+    out.resize(n * m, 0.0);
+    b_groups.fill_exact(b);
+    let b_groups = &*b_groups;
+    #[cfg(feature = "rayon")]
+    if n * m * a.bins() >= PAR_MIN_COST_WORK {
+        out.par_chunks_mut(m)
+            .enumerate()
+            .for_each_init(Vec::new, |bounds, (i, row)| {
+                capped_cost_row(a, b, b_groups, i, scale, cap, bounds, row)
+            });
+        return Ok(());
+    }
+    let mut bounds = Vec::new();
+    for (i, row) in out.chunks_exact_mut(m).enumerate() {
+        capped_cost_row(a, b, b_groups, i, scale, cap, &mut bounds, row);
+    }
+    Ok(())
+}
+
+/// Row `i` of [`capped_cost_matrix_into`]'s matrix (`bounds`: a buffer).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn capped_cost_row_kernel(
+    a: &ShapeContexts,
+    b: &ShapeContexts,
+    b_groups: &GroupBounds,
+    i: usize,
+    scale: f64,
+    cap: f64,
+    bounds: &mut Vec<f32>,
+    row: &mut [f64],
+) {
+    let bins = a.bins();
+    let ad = &a.data[i * 2 * bins..(i + 1) * 2 * bins];
+    let an = &a.norms[i * bins..(i + 1) * bins];
+    b_groups.bounds_into(a.group_norms_of(i), a.padded_groups(), bounds);
+    for (((o, bd), bn), &bound) in row
+        .iter_mut()
+        .zip(b.data.chunks_exact(2 * bins))
+        .zip(b.norms.chunks_exact(bins))
+        .zip(bounds.iter())
+    {
+        // d ≥ bound, and multiplying by `scale` keeps the order, so a bound at the cap
+        // means the capped distance is the cap.
+        *o = if f64::from(bound) * scale >= cap {
+            cap
+        } else {
+            (f64::from(descriptor_cost(ad, an, bd, bn)) * scale).min(cap)
+        };
+    }
+}
+
+avx2_dispatch! {
+    /// [`capped_cost_row_kernel`], with AVX2 where the CPU has it.
+    #[allow(clippy::too_many_arguments)]
+    fn capped_cost_row(
+        a: &ShapeContexts,
+        b: &ShapeContexts,
+        b_groups: &GroupBounds,
+        i: usize,
+        scale: f64,
+        cap: f64,
+        bounds: &mut Vec<f32>,
+        row: &mut [f64],
+    ) = capped_cost_row_kernel;
+}
+
 /// Row `i` of [`cost_matrix_into`]'s matrix: `row[j] = d(a_i, b_j)`.
 #[inline(always)]
 fn cost_row_kernel(a: &ShapeContexts, b: &ShapeContexts, i: usize, row: &mut [f64]) {
@@ -137,6 +229,43 @@ mod tests {
 
     avx2_dispatch! {
         fn dispatched_cost(a: &[f32], an: &[f32], b: &[f32], bn: &[f32]) -> f32 = descriptor_cost;
+    }
+
+    /// The capped matrix is the full one, scaled and capped, to the bit: on shapes whose
+    /// descriptors are near and far, with caps that leave every pair, some or none under them.
+    #[test]
+    fn the_capped_matrix_is_the_full_one_capped() {
+        use crate::{EdgePoint, ShapeContextParams, ShapeContextScratch};
+        let shape = |phase: f32, squash: f32| -> Vec<EdgePoint> {
+            (0..80)
+                .map(|i| {
+                    let t = i as f32 / 80.0 * std::f32::consts::TAU + phase;
+                    let r = 40.0 + 12.0 * (3.0 * t).sin();
+                    EdgePoint {
+                        x_px: r * t.cos(),
+                        y_px: squash * r * t.sin(),
+                        tangent_x: -t.sin(),
+                        tangent_y: t.cos(),
+                    }
+                })
+                .collect()
+        };
+        let params = ShapeContextParams::default();
+        let mut scratch = ShapeContextScratch::default();
+        let (mut a, mut b) = (ShapeContexts::new(), ShapeContexts::new());
+        ShapeContexts::compute_into(&shape(0.0, 1.0), &params, &mut scratch, &mut a).unwrap();
+        ShapeContexts::compute_into(&shape(0.3, 1.6), &params, &mut scratch, &mut b).unwrap();
+        let mut full = Vec::new();
+        cost_matrix_into(&a, &b, &mut full).unwrap();
+        let scale = 1.0 / 79.0;
+        for cap in [0.0, 0.05, 0.3, 1.0, f64::INFINITY] {
+            let (mut capped, mut groups) = (Vec::new(), GroupBounds::default());
+            capped_cost_matrix_into(&a, &b, scale, cap, &mut groups, &mut capped).unwrap();
+            assert_eq!(capped.len(), full.len());
+            for (c, f) in capped.iter().zip(&full) {
+                assert_eq!(c.to_bits(), (f * scale).min(cap).to_bits(), "cap {cap}");
+            }
+        }
     }
 
     /// The AVX2 build of eq. (11) gives the baseline build's bits (no fused multiply-add, the

@@ -35,10 +35,11 @@ mod params;
 mod pruning;
 mod sampling;
 
-pub(crate) use distance::descriptor_cost;
+pub(crate) use distance::{capped_cost_matrix_into, descriptor_cost};
 pub use distance::{cost_matrix_into, descriptor_distance};
 pub use packed::PackedShapeContexts;
 pub use params::{MAX_SHAPE_CONTEXT_BINS, ShapeContextParams};
+pub(crate) use pruning::GroupBounds;
 pub use pruning::{DEFAULT_REPRESENTATIVE_COUNT, shortlist};
 pub use sampling::{
     DEFAULT_SAMPLE_COUNT, SampleScratch, sample_edge_points_into, sample_edge_points_with,
@@ -227,9 +228,7 @@ pub struct ShapeContexts {
     /// Angular groups per ring for the pruning bound of [`shortlist`].
     angular_groups: usize,
     /// Per point, per (ring, angular group), planar `[norm sums | x sums | y sums]`, each block
-    /// padded to `padded_groups()` (see [`group_lower_bound`]).
-    ///
-    /// [`group_lower_bound`]: pruning::group_lower_bound
+    /// padded to `padded_groups()` (see [`GroupBounds`]).
     group_norms: Vec<f32>,
     mean_distance_px: f32,
 }
@@ -248,6 +247,50 @@ fn padded_group_count(radial_bins: usize, angular_groups: usize) -> usize {
 fn group_of_bin(k: usize, angular_bins: usize, angular_groups: usize) -> usize {
     let (r, a) = (k / angular_bins, k % angular_bins);
     r * angular_groups + a * angular_groups / angular_bins
+}
+
+/// The pruning groups of a bin layout: how many (ring, angular group) sums a descriptor has,
+/// and the length of each of the three planar blocks of [`group_sums_into`]'s output (padded
+/// to a multiple of [`GROUP_LANES`]).
+pub(crate) fn group_layout(radial_bins: usize, angular_bins: usize) -> (usize, usize) {
+    let ng = angular_bins.min(ANGULAR_GROUPS);
+    (radial_bins * ng, padded_group_count(radial_bins, ng))
+}
+
+/// The sums per (ring, angular group) that [`GroupBounds`] compares, of every descriptor
+/// given as interleaved bin vectors `data` and bin norms `norms` (`radial_bins ×
+/// angular_bins` bins each), into `out` (resized): per descriptor, planar `[norm sums | x
+/// sums | y sums]`, each block as long as [`group_layout`] says.
+pub(crate) fn group_sums_into(
+    data: &[f32],
+    norms: &[f32],
+    radial_bins: usize,
+    angular_bins: usize,
+    out: &mut Vec<f32>,
+) {
+    let bins = radial_bins * angular_bins;
+    let ng = angular_bins.min(ANGULAR_GROUPS);
+    if bins == 0 || ng == 0 {
+        out.clear();
+        return;
+    }
+    let groups = padded_group_count(radial_bins, ng);
+    out.resize(norms.len() / bins * 3 * groups, 0.0);
+    let group_of: Vec<usize> = (0..bins)
+        .map(|k| group_of_bin(k, angular_bins, ng))
+        .collect();
+    for ((norms, data), out) in norms
+        .chunks_exact(bins)
+        .zip(data.chunks_exact(2 * bins))
+        .zip(out.chunks_exact_mut(3 * groups))
+    {
+        out.fill(0.0);
+        for (&g, (k, &v)) in group_of.iter().zip(norms.iter().enumerate()) {
+            out[g] += v;
+            out[groups + g] += data[2 * k];
+            out[2 * groups + g] += data[2 * k + 1];
+        }
+    }
 }
 
 impl ShapeContexts {
@@ -376,38 +419,34 @@ impl ShapeContexts {
 
     /// Sums the bin norms of each (ring, angular group) of every point.
     fn fill_group_norms(&mut self) {
-        let (na, ng) = (self.angular_bins, self.angular_groups);
-        if self.bins == 0 || ng == 0 {
-            return;
-        }
-        let groups = self.padded_groups();
-        for ((norms, data), out) in self
-            .norms
-            .chunks_exact(self.bins)
-            .zip(self.data.chunks_exact(2 * self.bins))
-            .zip(self.group_norms.chunks_exact_mut(3 * groups))
-        {
-            out.fill(0.0);
-            for (k, &v) in norms.iter().enumerate() {
-                let g = group_of_bin(k, na, ng);
-                out[g] += v;
-                out[groups + g] += data[2 * k];
-                out[2 * groups + g] += data[2 * k + 1];
-            }
-        }
+        group_sums_into(
+            &self.data,
+            &self.norms,
+            self.radial_bins,
+            self.angular_bins,
+            &mut self.group_norms,
+        );
     }
 
     /// Number of pruning groups, padded to a multiple of [`GROUP_LANES`].
-    fn padded_groups(&self) -> usize {
+    pub(crate) fn padded_groups(&self) -> usize {
         padded_group_count(self.radial_bins, self.angular_groups)
     }
 
-    /// Group norm sums of point `i` (see [`group_lower_bound`]).
-    ///
-    /// [`group_lower_bound`]: pruning::group_lower_bound
-    fn group_norms_of(&self, i: usize) -> &[f32] {
+    /// Number of pruning groups.
+    pub(crate) fn group_count(&self) -> usize {
+        self.radial_bins * self.angular_groups
+    }
+
+    /// Group norm sums of point `i` (see [`GroupBounds`]).
+    pub(crate) fn group_norms_of(&self, i: usize) -> &[f32] {
         let g = 3 * self.padded_groups();
         &self.group_norms[i * g..(i + 1) * g]
+    }
+
+    /// Group norm sums of every point, [`group_sums_len`] values each.
+    pub(crate) fn group_norms(&self) -> &[f32] {
+        &self.group_norms
     }
 
     /// Resets to no points, keeping the buffers' capacity.

@@ -1,6 +1,7 @@
 //! Shape contexts in the compact form an exemplar set keeps them in ([`PackedShapeContexts`]):
 //! 16-bit fixed point with one scale per point, a third of the bytes of [`ShapeContexts`].
 
+use super::pruning::BOUND_LANES;
 use super::{ShapeContexts, group_of_bin, padded_group_count};
 
 /// Largest magnitude a packed value is scaled to. Below `i16::MAX` by more than the rounding
@@ -64,8 +65,12 @@ pub struct PackedShapeContexts {
     pub(super) scales: Vec<f32>,
     /// `n × bins × 2` components, as [`ShapeContexts::data`].
     pub(super) data: Vec<i16>,
-    /// Per point, planar `[norm sums | x sums | y sums]` of `group_count()` entries each (not
-    /// padded: the pruning pads them when it unpacks a candidate, which keeps the set smaller).
+    /// The norm sums, x sums and y sums of `group_count()` groups per point, laid out as the
+    /// pruning's bounds read them ([`GroupBounds`]): per block of [`BOUND_LANES`] points, the
+    /// three planes of `group_count() × BOUND_LANES`, group-major, one point to a lane (the
+    /// lanes past the last point hold 0).
+    ///
+    /// [`GroupBounds`]: super::GroupBounds
     pub(super) group_sums: Vec<i16>,
     pub(super) mean_distance_px: f32,
 }
@@ -86,12 +91,16 @@ impl PackedShapeContexts {
             mean_distance_px: contexts.mean_distance_px,
         };
         let groups = out.group_count();
-        out.group_sums.reserve(n * groups * 3);
+        out.group_sums
+            .resize(n.div_ceil(BOUND_LANES) * 3 * groups * BOUND_LANES, 0);
         let mut vectors = vec![0.0f32; 2 * bins];
         let mut norms = vec![0.0f32; bins];
         let mut norm_sums = vec![0.0f32; groups];
         let mut x_sums = vec![0i32; groups];
         let mut y_sums = vec![0i32; groups];
+        let group_of: Vec<usize> = (0..bins)
+            .map(|k| group_of_bin(k, out.angular_bins, out.angular_groups))
+            .collect();
         for i in 0..n {
             let row = &contexts.data[i * 2 * bins..(i + 1) * 2 * bins];
             let largest = contexts
@@ -114,16 +123,21 @@ impl PackedShapeContexts {
             norm_sums.fill(0.0);
             x_sums.fill(0);
             y_sums.fill(0);
-            for (k, &nrm) in norms.iter().enumerate() {
-                let g = group_of_bin(k, out.angular_bins, out.angular_groups);
+            for (&g, (k, &nrm)) in group_of.iter().zip(norms.iter().enumerate()) {
                 norm_sums[g] += nrm;
                 x_sums[g] += i32::from(out.data[start + 2 * k]);
                 y_sums[g] += i32::from(out.data[start + 2 * k + 1]);
             }
-            out.group_sums
-                .extend(norm_sums.iter().map(|&v| quantize(v, scale)));
-            out.group_sums.extend(x_sums.iter().map(|&v| saturate(v)));
-            out.group_sums.extend(y_sums.iter().map(|&v| saturate(v)));
+            let (block, lane) = (i / BOUND_LANES, i % BOUND_LANES);
+            let planes = norm_sums
+                .iter()
+                .map(|&v| quantize(v, scale))
+                .chain(x_sums.iter().map(|&v| saturate(v)))
+                .chain(y_sums.iter().map(|&v| saturate(v)));
+            let first = block * 3 * groups * BOUND_LANES + lane;
+            for (k, v) in planes.enumerate() {
+                out.group_sums[first + k * BOUND_LANES] = v;
+            }
         }
         out
     }
@@ -210,14 +224,34 @@ impl PackedShapeContexts {
     }
 }
 
-/// Rounds `v / scale` to the nearest integer, saturating at the `i16` range (0 for a zero
-/// scale).
+/// Rounds `v / scale` to the nearest integer (halves away from zero, as `f32::round`),
+/// saturating at the `i16` range (0 for a zero scale).
 #[inline]
 fn quantize(v: f32, scale: f32) -> i16 {
     if scale > 0.0 {
-        saturate((v / scale).round() as i32)
+        saturate(round_to_i32(v / scale))
     } else {
         0
+    }
+}
+
+/// `x.round() as i32` for `|x| < 2¹⁵` (and NaN, which gives 0), without the call to the C
+/// library's `roundf` that `f32::round` is on the baseline x86-64 target; larger magnitudes
+/// give `x.round() as i32` too, through the call. `x − trunc(x)` is exact in `f32` for such
+/// `x`, so the comparisons with ½ decide exactly as `roundf` does.
+#[inline(always)]
+fn round_to_i32(x: f32) -> i32 {
+    if x.abs() >= 32_768.0 {
+        return x.round() as i32;
+    }
+    let t = x as i32; // truncates towards zero; NaN gives 0
+    let frac = x - t as f32;
+    if frac >= 0.5 {
+        t + 1
+    } else if frac <= -0.5 {
+        t - 1
+    } else {
+        t
     }
 }
 
@@ -235,5 +269,54 @@ pub(super) fn dequantize(q: &[i16], scale: f32, vectors: &mut [f32], norms: &mut
     }
     for (nrm, v) in norms.iter_mut().zip(vectors.chunks_exact(2)) {
         *nrm = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_to_i32;
+
+    /// The rounding without `roundf` gives `f32::round`'s integer at halves, just below and
+    /// above them, at the cut-over to the library call, and for NaN and infinities.
+    #[test]
+    fn rounding_without_the_library_call_is_f32_round() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            -2.5,
+            0.499_999_97,
+            -0.499_999_97,
+            32_767.5,
+            -32_767.5,
+            32_768.0,
+            -32_768.5,
+            1e9,
+            -1e9,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MIN_POSITIVE,
+        ];
+        let mut state = 11u64;
+        for _ in 0..100_000 {
+            state = ecpf_core::rng::splitmix64(state);
+            let u = (state >> 40) as f32 / (1u64 << 24) as f32;
+            values.push((u - 0.5) * 70_000.0);
+            // Halves and their neighbours.
+            let half = ((state & 0xFFFF) as f32 - 32_768.0) + 0.5;
+            values.extend([
+                half,
+                f32::from_bits(half.to_bits() + 1),
+                f32::from_bits(half.to_bits() - 1),
+            ]);
+        }
+        for x in values {
+            assert_eq!(round_to_i32(x), x.round() as i32, "{x:e}");
+        }
     }
 }

@@ -16,60 +16,188 @@ use rayon::prelude::*;
 /// Default number of representative shape contexts used by [`shortlist`] (within the 10–20
 /// suggested for 100-point shapes; the cost of a shortlist grows linearly with it).
 pub const DEFAULT_REPRESENTATIVE_COUNT: usize = 16;
-/// A lower bound of [`descriptor_cost`] from per-group sums (planar blocks `[X | Ax | Ay]`):
-/// norm sums `X_g = Σ_{k∈g} ‖a_k‖` and vector sums `A_g = Σ_{k∈g} a_k`:
-/// `½ Σ_g max((X_g − Y_g)², ‖A_g − B_g‖²) / (X_g + Y_g)`. By the Cauchy–Schwarz (Sedrakyan)
-/// inequality `Σ_k ‖v_k‖² / w_k ≥ ‖Σ_k v_k‖² / Σ_k w_k`, applied to the eq. (11) terms of a
-/// group with `v_k = a_k − b_k`, `w_k = ‖a_k‖ + ‖b_k‖` (vector form), and to the smaller terms
-/// `(‖a_k‖ − ‖b_k‖)² / w_k` (reverse triangle inequality; scalar form).
-///
-/// `ag` is the query's (exact), `bg` a packed candidate's (unpacked to `f32`) with its
-/// `scale`: its norm sums were rounded to a multiple of `scale`, so they are known only to
-/// `± scale / 2`, and the bound takes the least `|X_g − Y_g|` and the largest `X_g + Y_g` that
-/// interval allows.
-///
-/// [`descriptor_cost`]: super::distance::descriptor_cost
-#[inline(always)]
-pub(super) fn group_lower_bound(ag: &[f32], bg: &[f32], scale: f32) -> f32 {
-    let g = ag.len() / 3;
-    let half_step = 0.5 * scale;
-    let (ax, rest) = ag.split_at(g);
-    let (avx, avy) = rest.split_at(g);
-    let (bx, rest) = bg.split_at(g);
-    let (bvx, bvy) = rest.split_at(g);
-    let mut acc = [0.0f32; GROUP_LANES];
-    let chunks = ax
-        .chunks_exact(GROUP_LANES)
-        .zip(avx.chunks_exact(GROUP_LANES))
-        .zip(avy.chunks_exact(GROUP_LANES))
-        .zip(bx.chunks_exact(GROUP_LANES))
-        .zip(bvx.chunks_exact(GROUP_LANES))
-        .zip(bvy.chunks_exact(GROUP_LANES));
-    for (((((x, vx), vy), y), wx), wy) in chunks {
-        for l in 0..GROUP_LANES {
-            let d = (x[l] - y[l]).abs() - half_step;
-            let d = if d > 0.0 { d } else { 0.0 };
-            let (ex, ey) = (vx[l] - wx[l], vy[l] - wy[l]);
-            let (n1, n2) = (d * d, ex * ex + ey * ey);
-            let num = if n1 > n2 { n1 } else { n2 };
-            acc[l] += num / (x[l] + y[l] + half_step + f32::MIN_POSITIVE);
-        }
-    }
-    let mut s = 0.0f32;
-    for v in acc {
-        s += v;
-    }
-    0.5 * s
-}
-
-/// Lanes of [`group_lower_bound`]; the group count is padded to a multiple (empty groups add 0).
-/// 8 fills an AVX2 register ([`crate::simd`]); with 5 × 4 groups it pads 20 to 24, which
-/// measured faster on walk than 4 lanes without padding.
+/// Lanes of the group sums' padding in [`ShapeContexts`]'s planar layout (empty groups add
+/// 0 to the bound).
 pub(super) const GROUP_LANES: usize = 8;
 
-/// Relative slack applied to [`group_lower_bound`] before pruning with it, so that `f32`
+/// Descriptors bounded at once by [`GroupBounds::bounds_into`], one per lane of an AVX2
+/// register ([`crate::simd`]).
+pub(super) const BOUND_LANES: usize = 8;
+
+/// Relative slack applied to the lower bound before pruning with it, so that `f32`
 /// rounding can never prune the true minimum.
 const LOWER_BOUND_SLACK: f32 = 1.0 - 1e-4;
+
+/// Lower bounds of [`descriptor_cost`] between one query descriptor and each of many
+/// descriptors, from their sums per (ring, angular group) (about a seventh of the cost of
+/// eq. 11 itself): norm sums `X_g = Σ_{k∈g} ‖a_k‖` and vector sums `A_g = Σ_{k∈g} a_k`,
+///
+/// `½ Σ_g max((X_g − Y_g)², ‖A_g − B_g‖²) / (X_g + Y_g)`.
+///
+/// By the Cauchy–Schwarz (Sedrakyan) inequality `Σ_k ‖v_k‖² / w_k ≥ ‖Σ_k v_k‖² / Σ_k w_k`,
+/// applied to the eq. (11) terms of a group with `v_k = a_k − b_k`, `w_k = ‖a_k‖ + ‖b_k‖`
+/// (vector form), and to the smaller terms `(‖a_k‖ − ‖b_k‖)² / w_k` (reverse triangle
+/// inequality; scalar form).
+///
+/// The many descriptors' sums are kept transposed, eight descriptors to a block and one to a
+/// lane, so that the bounds of a block come out of one pass over the groups with no
+/// horizontal sums. A descriptor's norm sums may be known only to `± h` (a packed candidate's
+/// are rounded to a multiple of its scale, `h` half of it); its bound then takes the least
+/// `|X_g − Y_g|` and the largest `X_g + Y_g` that interval allows. Every bound is scaled by
+/// [`LOWER_BOUND_SLACK`], so that it stays below eq. (11) computed in `f32`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct GroupBounds {
+    /// Number of descriptors.
+    n: usize,
+    /// Groups per descriptor.
+    groups: usize,
+    /// Per block of [`BOUND_LANES`] descriptors: the norm sums, the x sums and the y sums, each
+    /// `groups × BOUND_LANES`, group-major (padding lanes hold 0).
+    sums: Vec<f32>,
+    /// Per descriptor (padded to whole blocks), the half step its norm sums are known to.
+    half_steps: Vec<f32>,
+}
+
+impl GroupBounds {
+    /// Fills the sums of `n` descriptors of `groups` groups: `value(j, k)` is entry `k` of
+    /// descriptor `j`'s planar `[norm sums | x sums | y sums]` (`3 × groups` entries), and
+    /// `half_step(j)` the half step to which its norm sums are known (0 when exact).
+    #[inline(always)]
+    pub(crate) fn fill(
+        &mut self,
+        n: usize,
+        groups: usize,
+        value: impl Fn(usize, usize) -> f32,
+        half_step: impl Fn(usize) -> f32,
+    ) {
+        let blocks = n.div_ceil(BOUND_LANES);
+        self.n = n;
+        self.groups = groups;
+        self.sums.clear();
+        self.sums.resize(blocks * 3 * groups * BOUND_LANES, 0.0);
+        self.half_steps.clear();
+        self.half_steps.resize(blocks * BOUND_LANES, 0.0);
+        for j in 0..n {
+            let (block, lane) = (j / BOUND_LANES, j % BOUND_LANES);
+            let base = block * 3 * groups * BOUND_LANES + lane;
+            for k in 0..3 * groups {
+                self.sums[base + k * BOUND_LANES] = value(j, k);
+            }
+            self.half_steps[j] = half_step(j);
+        }
+    }
+
+    /// Fills the sums of a packed candidate's descriptors, stored in this layout in units of
+    /// each descriptor's scale; the norm sums were rounded to a whole step, so they are known
+    /// to half a step.
+    #[inline(always)]
+    fn fill_packed(&mut self, cand: &PackedShapeContexts) {
+        let (n, groups) = (cand.n, cand.group_count());
+        let block_len = 3 * groups * BOUND_LANES;
+        self.n = n;
+        self.groups = groups;
+        // Every entry is written, so the buffers are not cleared first.
+        self.sums.resize(cand.group_sums.len(), 0.0);
+        self.half_steps
+            .resize(n.div_ceil(BOUND_LANES) * BOUND_LANES, 0.0);
+        if block_len == 0 {
+            return;
+        }
+        for (b, ((stored, sums), halves)) in cand
+            .group_sums
+            .chunks_exact(block_len)
+            .zip(self.sums.chunks_exact_mut(block_len))
+            .zip(self.half_steps.chunks_exact_mut(BOUND_LANES))
+            .enumerate()
+        {
+            let mut scales = [0.0f32; BOUND_LANES];
+            for (l, s) in scales.iter_mut().enumerate() {
+                *s = cand.scales.get(b * BOUND_LANES + l).copied().unwrap_or(0.0);
+            }
+            for (q, out) in stored
+                .chunks_exact(BOUND_LANES)
+                .zip(sums.chunks_exact_mut(BOUND_LANES))
+            {
+                for l in 0..BOUND_LANES {
+                    out[l] = f32::from(q[l]) * scales[l];
+                }
+            }
+            for (h, &s) in halves.iter_mut().zip(&scales) {
+                *h = 0.5 * s;
+            }
+        }
+    }
+
+    /// Fills the exact sums of `n` descriptors given in the planar layout of
+    /// [`ShapeContexts`]: per descriptor three blocks of `stride` values, the first `groups`
+    /// of each read.
+    pub(crate) fn fill_planar(&mut self, planar: &[f32], n: usize, groups: usize, stride: usize) {
+        self.fill(
+            n,
+            groups,
+            |j, k| planar[(j * 3 + k / groups) * stride + k % groups],
+            |_| 0.0,
+        );
+    }
+
+    /// Fills the exact sums of every descriptor of `contexts`.
+    pub(crate) fn fill_exact(&mut self, contexts: &ShapeContexts) {
+        self.fill_planar(
+            contexts.group_norms(),
+            contexts.len(),
+            contexts.group_count(),
+            contexts.padded_groups(),
+        );
+    }
+
+    /// `out[j]` = the lower bound of eq. (11) between the query whose group sums are `query`
+    /// (planar `[X | Ax | Ay]`, each block `stride` long, of which the first `groups` are
+    /// read; exact) and descriptor `j`, for every `j < len()` (`out` is cleared first).
+    /// Always inlined, so that a caller's AVX2 build covers it.
+    #[inline(always)]
+    pub(crate) fn bounds_into(&self, query: &[f32], stride: usize, out: &mut Vec<f32>) {
+        out.clear();
+        let g = self.groups;
+        if g == 0 || query.len() < 2 * stride + g {
+            out.resize(self.n, 0.0);
+            return;
+        }
+        let (qx, rest) = query.split_at(stride);
+        let (qvx, qvy) = rest.split_at(stride);
+        let plane = g * BOUND_LANES;
+        for (block, half) in self
+            .sums
+            .chunks_exact(3 * plane)
+            .zip(self.half_steps.chunks_exact(BOUND_LANES))
+        {
+            let (ys, rest) = block.split_at(plane);
+            let (wxs, wys) = rest.split_at(plane);
+            let mut acc = [0.0f32; BOUND_LANES];
+            for ((((&x, &vx), &vy), (y, wx)), wy) in qx[..g]
+                .iter()
+                .zip(&qvx[..g])
+                .zip(&qvy[..g])
+                .zip(
+                    ys.chunks_exact(BOUND_LANES)
+                        .zip(wxs.chunks_exact(BOUND_LANES)),
+                )
+                .zip(wys.chunks_exact(BOUND_LANES))
+            {
+                for l in 0..BOUND_LANES {
+                    let d = (x - y[l]).abs() - half[l];
+                    let d = if d > 0.0 { d } else { 0.0 };
+                    let (ex, ey) = (vx - wx[l], vy - wy[l]);
+                    let (n1, n2) = (d * d, ex * ex + ey * ey);
+                    let num = if n1 > n2 { n1 } else { n2 };
+                    acc[l] += num / (x + y[l] + half[l] + f32::MIN_POSITIVE);
+                }
+            }
+            out.extend(acc.iter().map(|&a| 0.5 * a * LOWER_BOUND_SLACK));
+        }
+        out.truncate(self.n);
+    }
+}
+
 /// One representative query descriptor: bin vectors, bin norms, group norm sums.
 struct Representative<'a> {
     data: &'a [f32],
@@ -86,7 +214,7 @@ struct Representative<'a> {
 struct PruneScratch {
     vectors: Vec<f32>,
     norms: Vec<f32>,
-    groups: Vec<f32>,
+    groups: GroupBounds,
     bounds: Vec<f32>,
 }
 
@@ -106,36 +234,13 @@ impl PruneScratch {
                 dequantize(cand.descriptor(j), cand.scales[j], v, nrm);
             }
         }
-        // The stored group sums, each of the three blocks padded with zeros (empty groups,
-        // which add 0 to the bound) to a multiple of the bound's lanes.
-        // Every entry is written (the padding with 0), so the buffer is not cleared first.
-        let (stored, padded) = (cand.group_count(), cand.padded_groups());
-        self.groups.resize(cand.n * 3 * padded, 0.0);
-        if stored > 0 {
-            for ((out, packed), &scale) in self
-                .groups
-                .chunks_exact_mut(3 * padded)
-                .zip(cand.group_sums.chunks_exact(3 * stored))
-                .zip(&cand.scales)
-            {
-                for (out, packed) in out
-                    .chunks_exact_mut(padded)
-                    .zip(packed.chunks_exact(stored))
-                {
-                    let (values, padding) = out.split_at_mut(stored);
-                    for (o, &q) in values.iter_mut().zip(packed) {
-                        *o = f32::from(q) * scale;
-                    }
-                    padding.fill(0.0);
-                }
-            }
-        }
+        self.groups.fill_packed(cand);
     }
 }
 
 /// Minimum of eq. (11) between one query descriptor and all descriptors of `cand`
-/// (`+∞` if `cand` is empty), exactly, pruning with [`group_lower_bound`]: the bound of every
-/// candidate descriptor is computed first (about a third of the cost of eq. 11), the
+/// (`+∞` if `cand` is empty), exactly, pruning with [`GroupBounds`]: the bound of every
+/// candidate descriptor is computed first (about a seventh of the cost of eq. 11), the
 /// descriptor with the smallest bound is evaluated first, and the others only where their
 /// bound is below the best distance found so far. `scratch` holds `cand` unpacked
 /// ([`PruneScratch::unpack`]), so the distance is the one to
@@ -153,25 +258,18 @@ fn min_cost_to(
     if m == 0 || bins == 0 {
         return best;
     }
-    let groups = 3 * cand.padded_groups();
     let PruneScratch {
         vectors,
         norms,
-        groups: group_sums,
+        groups,
         bounds,
     } = scratch;
-    bounds.clear();
+    groups.bounds_into(q.groups, q.groups.len() / 3, bounds);
     let mut first = 0;
-    for (j, (cg, &scale)) in group_sums
-        .chunks_exact(groups)
-        .zip(&cand.scales)
-        .enumerate()
-    {
-        let lb = group_lower_bound(q.groups, cg, scale) * LOWER_BOUND_SLACK;
-        if lb < bounds.get(first).copied().unwrap_or(f32::INFINITY) {
+    for (j, &lb) in bounds.iter().enumerate() {
+        if lb < bounds[first] {
             first = j;
         }
-        bounds.push(lb);
     }
     best = cost_to_unpacked(q, vectors, norms, bins, first);
     for (j, &lb) in bounds.iter().enumerate() {

@@ -10,12 +10,10 @@
 //! 500 and the APF 100 × 5 layers: the same likelihood evaluations a frame.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 use ecpf_core::{BodyModel, BodyShape, Real};
 use ecpf_vision::{
-    ExemplarMatcher, ExemplarSet, FilterKind, MatchParams, Progress, SilhouetteParams, Tracker,
-    TrackerConfig,
+    ExemplarMatcher, FilterKind, Progress, SilhouetteParams, Tracker, TrackerConfig,
 };
 use serde::Serialize;
 
@@ -289,16 +287,15 @@ fn budget(filter: FilterKind, config: &mut TrackerConfig) {
     }
 }
 
-/// Runs `condition` on the sequence folder `folder` with `exemplars` (EC-PF always uses them;
-/// the baselines only to start automatically), the tracker settings `base` (the condition sets
-/// the filter and its budget), the exemplar matching `matching` and the silhouettes
-/// `silhouettes` (the takes have no masks).
+/// Runs `condition` on the sequence folder `folder` with a copy of `matcher` (EC-PF always
+/// uses it; the baselines only to start automatically; one matcher learns its shapeme codebook
+/// once for every take), the tracker settings `base` (the condition sets the filter and its
+/// budget) and the silhouettes `silhouettes` (the takes have no masks).
 pub fn run_take(
     folder: &Path,
     condition: &Condition,
-    exemplars: &Arc<ExemplarSet>,
+    matcher: &ExemplarMatcher,
     base: &TrackerConfig,
-    matching: &MatchParams,
     silhouettes: &SilhouetteParams,
     progress: &dyn Progress,
 ) -> Result<SuiteRow> {
@@ -317,9 +314,7 @@ pub fn run_take(
         source,
     })?;
     let needs = condition.filter == FilterKind::Ecpf || !condition.init_gt;
-    let matcher = needs
-        .then(|| ExemplarMatcher::new(Arc::clone(exemplars), *matching))
-        .transpose()?;
+    let matcher = needs.then(|| matcher.clone());
     let mut tracker = Tracker::new(config, model, vec![info.cameras[0].clone()], matcher)?
         .with_stature_from_frames(!condition.body_given);
     let frames: Vec<i64> = info.frame_numbers().collect();
