@@ -28,21 +28,36 @@ pub(super) fn noise_seed(seed: u64, tag: u64, camera: usize, index: u64) -> u64 
     mix_seed(mix_seed(mix_seed(seed, tag), camera as u64 + 1), index + 1)
 }
 
-/// Adds table noise to every channel of `image` from a ChaCha8 stream seeded with `seed`.
+/// Adds table noise to every channel of `image` from a ChaCha8 stream seeded with `seed`: each
+/// 64-bit draw gives the 16-bit table indices of four consecutive channel values, lowest
+/// bits first.
 pub(super) fn add_noise(image: &mut RgbImage, table: &[i8], seed: u64) {
+    let Ok(table) = <&[i8; 65_536]>::try_from(table) else {
+        debug_assert!(false, "a noise table has 65 536 entries");
+        return;
+    };
     if table.iter().all(|&v| v == 0) {
         return;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let raw: &mut [u8] = image;
-    for chunk in raw.chunks_mut(4) {
-        let r = rng.next_u64();
-        for (k, px) in chunk.iter_mut().enumerate() {
-            let n = table[((r >> (16 * k)) & 0xFFFF) as usize];
-            *px = (*px as i16 + n as i16).clamp(0, 255) as u8;
+    // The draws come a batch at a time: `fill_bytes` yields the stream `next_u64` would, as
+    // little-endian bytes, with one bounds check per batch instead of one per draw.
+    let mut draws = [0u8; 8 * NOISE_BATCH];
+    for block in raw.chunks_mut(4 * NOISE_BATCH) {
+        let bytes = &mut draws[..8 * block.len().div_ceil(4)];
+        rng.fill_bytes(bytes);
+        for (chunk, draw) in block.chunks_mut(4).zip(bytes.chunks_exact(8)) {
+            for (px, index) in chunk.iter_mut().zip(draw.chunks_exact(2)) {
+                let n = table[usize::from(u16::from_le_bytes([index[0], index[1]]))];
+                *px = px.saturating_add_signed(n);
+            }
         }
     }
 }
+
+/// Draws per batch of [`add_noise`].
+const NOISE_BATCH: usize = 512;
 
 /// Φ⁻¹(p) by Acklam's rational approximation (relative error below 1.2e-9).
 pub(super) fn inverse_normal_cdf(p: Real) -> Real {
@@ -105,6 +120,31 @@ mod tests {
         assert!(inverse_normal_cdf(0.5).abs() < 1e-12);
         assert!((inverse_normal_cdf(0.975) - 1.959_963_985).abs() < 1e-6);
         assert!((inverse_normal_cdf(0.001) + 3.090_232_306).abs() < 1e-6);
+    }
+
+    /// The batched noise is the one drawn per four channel values with `next_u64`, on images
+    /// whose byte count is and is not a multiple of four and spans several batches.
+    #[test]
+    fn batched_noise_is_the_stream_drawn_one_by_one() {
+        let table = noise_table(6.0);
+        for (w, h) in [(1, 1), (37, 23), (644, 11)] {
+            let base = RgbImage::from_fn(w, h, |x, y| {
+                image::Rgb([(x * 7) as u8, (y * 13) as u8, ((x + y) * 3) as u8])
+            });
+            let mut expected = base.clone();
+            let mut rng = ChaCha8Rng::seed_from_u64(99);
+            let raw: &mut [u8] = &mut expected;
+            for chunk in raw.chunks_mut(4) {
+                let r = rng.next_u64();
+                for (k, px) in chunk.iter_mut().enumerate() {
+                    let n = table[((r >> (16 * k)) & 0xFFFF) as usize];
+                    *px = (*px as i16 + n as i16).clamp(0, 255) as u8;
+                }
+            }
+            let mut got = base.clone();
+            add_noise(&mut got, &table, 99);
+            assert_eq!(got, expected, "{w}x{h}");
+        }
     }
 
     #[test]
