@@ -45,28 +45,50 @@ pub struct ShapemeCodebook {
     bounds: GroupBounds,
 }
 
-/// Descriptors given as contiguous bin vectors, bin norms and group sums (in the planar
-/// layout of [`group_sums_into`]).
+/// Descriptors given as contiguous bin vectors and bin norms, with their group sums.
 #[derive(Clone, Copy)]
 struct Descriptors<'a> {
     bins: usize,
-    /// Groups per descriptor, and the length of each planar block of their sums.
-    groups_stride: (usize, usize),
     data: &'a [f32],
     norms: &'a [f32],
-    groups: &'a [f32],
+    sums: Sums<'a>,
+}
+
+/// Where [`Descriptors`] keep their group sums.
+#[derive(Clone, Copy)]
+enum Sums<'a> {
+    /// In the planar layout of [`group_sums_into`], three blocks of `stride` per descriptor.
+    Planar { sums: &'a [f32], stride: usize },
+    /// Transposed only, as the training set keeps them (the seeding bounds every training
+    /// descriptor against each new centre), which saves a second copy at the training's peak.
+    Bounds(&'a GroupBounds),
+    /// None (the centres, which are never a query).
+    None,
 }
 
 impl<'a> Descriptors<'a> {
-    /// Descriptor `i`'s bin vectors, bin norms and group sums.
+    /// Descriptor `i`'s bin vectors and bin norms.
     #[inline(always)]
-    fn get(&self, i: usize) -> (&'a [f32], &'a [f32], &'a [f32]) {
-        let (b, g) = (self.bins, 3 * self.groups_stride.1);
+    fn get(&self, i: usize) -> (&'a [f32], &'a [f32]) {
+        let b = self.bins;
         (
             &self.data[i * 2 * b..(i + 1) * 2 * b],
             &self.norms[i * b..(i + 1) * b],
-            &self.groups[i * g..(i + 1) * g],
         )
+    }
+
+    /// Descriptor `i`'s group sums as a query of [`GroupBounds::bounds_into`], with the length
+    /// of their planar blocks (gathered into `buf` when they are kept transposed).
+    #[inline(always)]
+    fn query<'s>(&'s self, i: usize, buf: &'s mut Vec<f32>) -> (&'s [f32], usize) {
+        match self.sums {
+            Sums::Planar { sums, stride } => (&sums[i * 3 * stride..(i + 1) * 3 * stride], stride),
+            Sums::Bounds(bounds) => {
+                bounds.query_into(i, buf);
+                (buf.as_slice(), buf.len() / 3)
+            }
+            Sums::None => (&[], 0),
+        }
     }
 }
 
@@ -140,16 +162,27 @@ impl ShapemeCodebook {
         if bins == 0 {
             return Ok(book);
         }
-        let mut groups = Vec::new();
-        group_sums_into(
-            &data,
-            &norms,
-            book.radial_bins,
-            book.angular_bins,
-            &mut groups,
-        );
-        let training = book.descriptors(&data, &norms, &groups);
-        book.seed_plus_plus(&training, count, k, seed);
+        let sums = {
+            let mut planar = Vec::new();
+            group_sums_into(
+                &data,
+                &norms,
+                book.radial_bins,
+                book.angular_bins,
+                &mut planar,
+            );
+            let (groups, stride) = group_layout(book.radial_bins, book.angular_bins);
+            let mut sums = GroupBounds::default();
+            sums.fill_planar(&planar, count, groups, stride);
+            sums
+        };
+        let training = Descriptors {
+            bins,
+            data: &data,
+            norms: &norms,
+            sums: Sums::Bounds(&sums),
+        };
+        book.seed_plus_plus(&training, &sums, count, k, seed);
         book.refresh_bounds();
         let mut assigned = vec![usize::MAX; count];
         for _ in 0..LLOYD_ITERATIONS {
@@ -173,35 +206,26 @@ impl ShapemeCodebook {
         self.len() == 0
     }
 
-    /// Descriptors of this codebook's bin layout.
-    fn descriptors<'a>(
-        &self,
-        data: &'a [f32],
-        norms: &'a [f32],
-        groups: &'a [f32],
-    ) -> Descriptors<'a> {
-        Descriptors {
-            bins: self.bins,
-            groups_stride: group_layout(self.radial_bins, self.angular_bins),
-            data,
-            norms,
-            groups,
-        }
-    }
-
     /// Nearest shapeme (eq. 11; ties to the lower index) of each of `count` descriptors.
     fn assign_all(&self, descriptors: &Descriptors<'_>, count: usize) -> Vec<usize> {
-        let centers = self.descriptors(&self.centers, &self.norms, &[]);
-        let one = |bounds: &mut Vec<f32>, i: usize| {
-            let (data, norms, groups) = descriptors.get(i);
-            nearest_center(&centers, &self.bounds, data, norms, groups, bounds)
+        let centers = Descriptors {
+            bins: self.bins,
+            data: &self.centers,
+            norms: &self.norms,
+            sums: Sums::None,
         };
+        let one = |(bounds, buf): &mut (Vec<f32>, Vec<f32>), i: usize| {
+            let (data, norms) = descriptors.get(i);
+            let (query, stride) = descriptors.query(i, buf);
+            nearest_center(&centers, &self.bounds, data, norms, query, stride, bounds)
+        };
+        let init = || (Vec::new(), Vec::new());
         #[cfg(feature = "rayon")]
-        let out = (0..count).into_par_iter().map_init(Vec::new, one).collect();
+        let out = (0..count).into_par_iter().map_init(init, one).collect();
         #[cfg(not(feature = "rayon"))]
         let out = {
-            let mut bounds = Vec::new();
-            (0..count).map(|i| one(&mut bounds, i)).collect()
+            let mut buffers = init();
+            (0..count).map(|i| one(&mut buffers, i)).collect()
         };
         out
     }
@@ -210,22 +234,26 @@ impl ShapemeCodebook {
     /// proportional to the distance to the nearest centre so far, from a SplitMix64 stream.
     /// A descriptor is compared with a new centre only where the lower bound of eq. (11) is
     /// below its distance to the nearest centre so far, which gives the same draws.
-    fn seed_plus_plus(&mut self, training: &Descriptors<'_>, count: usize, k: usize, seed: u64) {
+    fn seed_plus_plus(
+        &mut self,
+        training: &Descriptors<'_>,
+        sums: &GroupBounds,
+        count: usize,
+        k: usize,
+        seed: u64,
+    ) {
         let mut draw = seed;
         let mut uniform = || {
             draw = ecpf_core::rng::splitmix64(draw);
             (draw >> 11) as f64 / (1u64 << 53) as f64
         };
         let push = |book: &mut Self, i: usize| {
-            let (data, norms, _) = training.get(i);
+            let (data, norms) = training.get(i);
             book.centers.extend_from_slice(data);
             book.norms.extend_from_slice(norms);
         };
         // The bounds of every training descriptor against the newest centre.
-        let (groups, stride) = training.groups_stride;
-        let mut all = GroupBounds::default();
-        all.fill_planar(training.groups, count, groups, stride);
-        let mut bounds = Vec::new();
+        let (mut bounds, mut buf) = (Vec::new(), Vec::new());
         let first = ((uniform() * count as f64) as usize).min(count - 1);
         push(self, first);
         let mut last = first;
@@ -239,12 +267,13 @@ impl ShapemeCodebook {
                     &self.norms[c * b..(c + 1) * b],
                 )
             };
-            all.bounds_into(training.get(last).2, stride, &mut bounds);
+            let (query, stride) = training.query(last, &mut buf);
+            sums.bounds_into(query, stride, &mut bounds);
             for (i, (d, &lb)) in nearest_d.iter_mut().zip(&bounds).enumerate() {
                 if lb >= *d {
                     continue; // the new centre is no nearer
                 }
-                let (data, norms, _) = training.get(i);
+                let (data, norms) = training.get(i);
                 let e = descriptor_cost(data, norms, cd, cn);
                 if e < *d {
                     *d = e;
@@ -341,8 +370,15 @@ impl ShapemeCodebook {
         }
         // Counts first (integers, so the order of the parallel assignment does not matter),
         // then one division each.
-        let descriptors =
-            self.descriptors(contexts.data(), contexts.norms(), contexts.group_norms());
+        let descriptors = Descriptors {
+            bins: self.bins,
+            data: contexts.data(),
+            norms: contexts.norms(),
+            sums: Sums::Planar {
+                sums: contexts.group_norms(),
+                stride: group_layout(self.radial_bins, self.angular_bins).1,
+            },
+        };
         let nearest = self.assign_all(&descriptors, contexts.len());
         let mut counts = vec![0u32; self.len()];
         for c in nearest {
@@ -357,7 +393,8 @@ impl ShapemeCodebook {
 }
 
 /// The index of the centre (of `centers`, whose group sums are `center_bounds`) nearest by
-/// eq. (11) to the descriptor `data`, `norms` (planar group sums `groups`); ties go to the
+/// eq. (11) to the descriptor `data`, `norms` (planar group sums `groups`, blocks of
+/// `stride`); ties go to the
 /// lower index. The lower bound of every centre is computed first (into `bounds`), the centre
 /// with the least bound is compared first, and the others only where their bound does not
 /// exceed the nearest distance so far: the same index as comparing every centre, for less
@@ -369,17 +406,15 @@ fn nearest_center_kernel(
     data: &[f32],
     norms: &[f32],
     groups: &[f32],
+    stride: usize,
     bounds: &mut Vec<f32>,
 ) -> usize {
-    center_bounds.bounds_into(groups, centers.groups_stride.1, bounds);
+    center_bounds.bounds_into(groups, stride, bounds);
     let Some(first) = (0..bounds.len()).min_by(|&a, &b| bounds[a].total_cmp(&bounds[b])) else {
         return 0;
     };
     let cost = |c: usize| {
-        let (cd, cn) = (
-            &centers.data[c * 2 * centers.bins..(c + 1) * 2 * centers.bins],
-            &centers.norms[c * centers.bins..(c + 1) * centers.bins],
-        );
+        let (cd, cn) = centers.get(c);
         descriptor_cost(data, norms, cd, cn)
     };
     let mut best = (f32::INFINITY, 0);
@@ -407,6 +442,7 @@ avx2_dispatch! {
         data: &[f32],
         norms: &[f32],
         groups: &[f32],
+        stride: usize,
         bounds: &mut Vec<f32>,
     ) -> usize = nearest_center_kernel;
 }
@@ -420,4 +456,75 @@ pub fn chi_squared(a: &[f32], b: &[f32]) -> f32 {
         s += d * d / (x + y + f32::MIN_POSITIVE);
     }
     0.5 * s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{EdgePoint, ShapeContextParams, ShapeContextScratch};
+
+    fn contexts(phase: f32, wobble: f32) -> ShapeContexts {
+        let points: Vec<EdgePoint> = (0..90)
+            .map(|i| {
+                let t = i as f32 / 90.0 * std::f32::consts::TAU + phase;
+                let r = 40.0 + wobble * (5.0 * t).sin();
+                EdgePoint {
+                    x_px: r * t.cos(),
+                    y_px: 1.4 * r * t.sin(),
+                    tangent_x: -t.sin(),
+                    tangent_y: t.cos(),
+                }
+            })
+            .collect();
+        let mut out = ShapeContexts::new();
+        ShapeContexts::compute_into(
+            &points,
+            &ShapeContextParams::default(),
+            &mut ShapeContextScratch::default(),
+            &mut out,
+        )
+        .unwrap();
+        out
+    }
+
+    /// The pruned search for the nearest shapeme finds the index that comparing every centre
+    /// finds (the least eq. (11) distance, ties to the lower index).
+    #[test]
+    fn the_pruned_nearest_centre_is_the_exhaustive_one() {
+        let training: Vec<PackedShapeContexts> = [(0.0, 6.0), (0.4, 12.0), (1.1, 3.0)]
+            .iter()
+            .map(|&(p, w)| PackedShapeContexts::pack(&contexts(p, w)))
+            .collect();
+        let book = ShapemeCodebook::train(&training, 16, 3).unwrap();
+        let query = contexts(0.7, 9.0);
+        let centers = Descriptors {
+            bins: book.bins,
+            data: &book.centers,
+            norms: &book.norms,
+            sums: Sums::None,
+        };
+        let stride = group_layout(book.radial_bins, book.angular_bins).1;
+        let mut bounds = Vec::new();
+        for i in 0..query.len() {
+            let (data, norms) = (query.descriptor(i).unwrap(), query.bin_norms(i).unwrap());
+            let mut best = (f32::INFINITY, 0);
+            for c in 0..book.len() {
+                let (cd, cn) = centers.get(c);
+                let d = descriptor_cost(data, norms, cd, cn);
+                if d < best.0 {
+                    best = (d, c);
+                }
+            }
+            let got = nearest_center(
+                &centers,
+                &book.bounds,
+                data,
+                norms,
+                query.group_norms_of(i),
+                stride,
+                &mut bounds,
+            );
+            assert_eq!(got, best.1, "descriptor {i}");
+        }
+    }
 }

@@ -1,25 +1,21 @@
 //! Shape contexts in the compact form an exemplar set keeps them in ([`PackedShapeContexts`]):
 //! 16-bit fixed point with one scale per point, a third of the bytes of [`ShapeContexts`].
 
-use super::pruning::BOUND_LANES;
-use super::{ShapeContexts, group_of_bin, padded_group_count};
+use super::{ShapeContexts, padded_group_count};
 
-/// Largest magnitude a packed value is scaled to. Below `i16::MAX` by more than the rounding
-/// of the three or four bins a group sums, so integer group sums of rounded bins never overflow.
+/// Largest magnitude a packed value is scaled to, a little below `i16::MAX`.
 const PACKED_MAX: f32 = 32_000.0;
 
 /// The shape contexts of one point set in 16-bit fixed point, for storing many (an exemplar
-/// set of 3 600 exemplars of 100 points with the default 60 bins: 375 MB as
-/// [`ShapeContexts`], 130 MB packed).
+/// set of 3 600 exemplars of 100 points with the default 60 bins: 363 MB as
+/// [`ShapeContexts`], 88 MB packed).
 ///
 /// Per point `i` there is one scale `s_i` (dimensionless, the descriptor's unit); bin vector
-/// components are stored as integers `q` standing for `s_i · q`, and the bin norms are not
-/// stored but recomputed from those vectors. The per-(ring, angular group) sums that
-/// [`shortlist`]'s pruning bound needs are stored too: vector sums as the exact integer sums of
-/// the stored components, norm sums rounded to the nearest multiple of `s_i` (the bound
-/// widens itself by that half step, so it stays a true lower bound). `s_i` is chosen so that
-/// the point's largest norm sum maps to 32 000: the rounding error of a component is at most
-/// `1/64 000` of the point's largest group norm sum.
+/// components are stored as integers `q` standing for `s_i · q`. Neither the bin norms nor the
+/// per-(ring, angular group) sums of [`shortlist`]'s pruning bound are stored: both are
+/// recomputed from those vectors when a candidate is unpacked. `s_i` is chosen so that the
+/// point's largest group norm sum maps to 32 000: the rounding error of a component is at
+/// most `1/64 000` of it.
 ///
 /// [`PackedShapeContexts::unpack_into`] gives back a [`ShapeContexts`] whose values are exactly
 /// those the packed form stands for, and [`shortlist`] scores a packed candidate exactly as it
@@ -65,13 +61,6 @@ pub struct PackedShapeContexts {
     pub(super) scales: Vec<f32>,
     /// `n × bins × 2` components, as [`ShapeContexts::data`].
     pub(super) data: Vec<i16>,
-    /// The norm sums, x sums and y sums of `group_count()` groups per point, laid out as the
-    /// pruning's bounds read them ([`GroupBounds`]): per block of [`BOUND_LANES`] points, the
-    /// three planes of `group_count() × BOUND_LANES`, group-major, one point to a lane (the
-    /// lanes past the last point hold 0).
-    ///
-    /// [`GroupBounds`]: super::GroupBounds
-    pub(super) group_sums: Vec<i16>,
     pub(super) mean_distance_px: f32,
 }
 
@@ -87,20 +76,9 @@ impl PackedShapeContexts {
             angular_groups: contexts.angular_groups,
             scales: Vec::with_capacity(n),
             data: Vec::with_capacity(n * bins * 2),
-            group_sums: Vec::new(),
             mean_distance_px: contexts.mean_distance_px,
         };
         let groups = out.group_count();
-        out.group_sums
-            .resize(n.div_ceil(BOUND_LANES) * 3 * groups * BOUND_LANES, 0);
-        let mut vectors = vec![0.0f32; 2 * bins];
-        let mut norms = vec![0.0f32; bins];
-        let mut norm_sums = vec![0.0f32; groups];
-        let mut x_sums = vec![0i32; groups];
-        let mut y_sums = vec![0i32; groups];
-        let group_of: Vec<usize> = (0..bins)
-            .map(|k| group_of_bin(k, out.angular_bins, out.angular_groups))
-            .collect();
         for i in 0..n {
             let row = &contexts.data[i * 2 * bins..(i + 1) * 2 * bins];
             let largest = contexts
@@ -115,29 +93,7 @@ impl PackedShapeContexts {
                 0.0
             };
             out.scales.push(scale);
-            let start = out.data.len();
             out.data.extend(row.iter().map(|&v| quantize(v, scale)));
-            dequantize(&out.data[start..], scale, &mut vectors, &mut norms);
-            // Group sums of exactly the values stored: norm sums of the dequantized bins, and
-            // integer vector sums.
-            norm_sums.fill(0.0);
-            x_sums.fill(0);
-            y_sums.fill(0);
-            for (&g, (k, &nrm)) in group_of.iter().zip(norms.iter().enumerate()) {
-                norm_sums[g] += nrm;
-                x_sums[g] += i32::from(out.data[start + 2 * k]);
-                y_sums[g] += i32::from(out.data[start + 2 * k + 1]);
-            }
-            let (block, lane) = (i / BOUND_LANES, i % BOUND_LANES);
-            let planes = norm_sums
-                .iter()
-                .map(|&v| quantize(v, scale))
-                .chain(x_sums.iter().map(|&v| saturate(v)))
-                .chain(y_sums.iter().map(|&v| saturate(v)));
-            let first = block * 3 * groups * BOUND_LANES + lane;
-            for (k, v) in planes.enumerate() {
-                out.group_sums[first + k * BOUND_LANES] = v;
-            }
         }
         out
     }
@@ -197,7 +153,7 @@ impl PackedShapeContexts {
 
     /// Bytes held on the heap (the buffers' lengths, not their capacities).
     pub fn heap_bytes(&self) -> usize {
-        self.scales.len() * 4 + (self.data.len() + self.group_sums.len()) * 2
+        self.scales.len() * 4 + self.data.len() * 2
     }
 
     /// Descriptor `i`'s `bins × 2` stored components (`i < len()`).
@@ -205,7 +161,7 @@ impl PackedShapeContexts {
         &self.data[i * 2 * self.bins..(i + 1) * 2 * self.bins]
     }
 
-    /// Number of pruning groups, as stored in `group_sums`.
+    /// Number of pruning groups.
     pub(super) fn group_count(&self) -> usize {
         self.radial_bins * self.angular_groups
     }

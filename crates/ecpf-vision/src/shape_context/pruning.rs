@@ -6,7 +6,7 @@ use std::borrow::Borrow;
 
 use super::distance::descriptor_cost;
 use super::packed::dequantize;
-use super::{PackedShapeContexts, ShapeContexts, bin_layout_mismatch};
+use super::{PackedShapeContexts, ShapeContexts, bin_layout_mismatch, group_of_bin};
 use crate::simd::avx2_dispatch;
 use crate::{Result, VisionError};
 
@@ -41,9 +41,7 @@ const LOWER_BOUND_SLACK: f32 = 1.0 - 1e-4;
 ///
 /// The many descriptors' sums are kept transposed, eight descriptors to a block and one to a
 /// lane, so that the bounds of a block come out of one pass over the groups with no
-/// horizontal sums. A descriptor's norm sums may be known only to `± h` (a packed candidate's
-/// are rounded to a multiple of its scale, `h` half of it); its bound then takes the least
-/// `|X_g − Y_g|` and the largest `X_g + Y_g` that interval allows. Every bound is scaled by
+/// horizontal sums. Every bound is scaled by
 /// [`LOWER_BOUND_SLACK`], so that it stays below eq. (11) computed in `f32`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct GroupBounds {
@@ -54,76 +52,62 @@ pub(crate) struct GroupBounds {
     /// Per block of [`BOUND_LANES`] descriptors: the norm sums, the x sums and the y sums, each
     /// `groups × BOUND_LANES`, group-major (padding lanes hold 0).
     sums: Vec<f32>,
-    /// Per descriptor (padded to whole blocks), the half step its norm sums are known to.
-    half_steps: Vec<f32>,
 }
 
 impl GroupBounds {
     /// Fills the sums of `n` descriptors of `groups` groups: `value(j, k)` is entry `k` of
-    /// descriptor `j`'s planar `[norm sums | x sums | y sums]` (`3 × groups` entries), and
-    /// `half_step(j)` the half step to which its norm sums are known (0 when exact).
+    /// descriptor `j`'s planar `[norm sums | x sums | y sums]` (`3 × groups` entries).
     #[inline(always)]
-    pub(crate) fn fill(
-        &mut self,
-        n: usize,
-        groups: usize,
-        value: impl Fn(usize, usize) -> f32,
-        half_step: impl Fn(usize) -> f32,
-    ) {
+    fn fill(&mut self, n: usize, groups: usize, value: impl Fn(usize, usize) -> f32) {
         let blocks = n.div_ceil(BOUND_LANES);
         self.n = n;
         self.groups = groups;
         self.sums.clear();
         self.sums.resize(blocks * 3 * groups * BOUND_LANES, 0.0);
-        self.half_steps.clear();
-        self.half_steps.resize(blocks * BOUND_LANES, 0.0);
         for j in 0..n {
             let (block, lane) = (j / BOUND_LANES, j % BOUND_LANES);
             let base = block * 3 * groups * BOUND_LANES + lane;
             for k in 0..3 * groups {
                 self.sums[base + k * BOUND_LANES] = value(j, k);
             }
-            self.half_steps[j] = half_step(j);
         }
     }
 
-    /// Fills the sums of a packed candidate's descriptors, stored in this layout in units of
-    /// each descriptor's scale; the norm sums were rounded to a whole step, so they are known
-    /// to half a step.
+    /// Fills the exact sums of `n` descriptors given as interleaved bin vectors `vectors`
+    /// and bin norms `norms`, group `g` being bins `starts[g]..starts[g + 1]` (the bins of a
+    /// group are contiguous, and `starts` ends with the bin count).
     #[inline(always)]
-    fn fill_packed(&mut self, cand: &PackedShapeContexts) {
-        let (n, groups) = (cand.n, cand.group_count());
-        let block_len = 3 * groups * BOUND_LANES;
+    fn fill_from_bins(&mut self, n: usize, starts: &[usize], vectors: &[f32], norms: &[f32]) {
+        let groups = starts.len().saturating_sub(1);
+        let bins = starts.last().copied().unwrap_or(0);
+        let plane = groups * BOUND_LANES;
         self.n = n;
         self.groups = groups;
-        // Every entry is written, so the buffers are not cleared first.
-        self.sums.resize(cand.group_sums.len(), 0.0);
-        self.half_steps
-            .resize(n.div_ceil(BOUND_LANES) * BOUND_LANES, 0.0);
-        if block_len == 0 {
+        self.sums.clear();
+        self.sums.resize(n.div_ceil(BOUND_LANES) * 3 * plane, 0.0);
+        if bins == 0 || plane == 0 {
             return;
         }
-        for (b, ((stored, sums), halves)) in cand
-            .group_sums
-            .chunks_exact(block_len)
-            .zip(self.sums.chunks_exact_mut(block_len))
-            .zip(self.half_steps.chunks_exact_mut(BOUND_LANES))
+        for (j, (v, nrm)) in vectors
+            .chunks_exact(2 * bins)
+            .zip(norms.chunks_exact(bins))
+            .take(n)
             .enumerate()
         {
-            let mut scales = [0.0f32; BOUND_LANES];
-            for (l, s) in scales.iter_mut().enumerate() {
-                *s = cand.scales.get(b * BOUND_LANES + l).copied().unwrap_or(0.0);
-            }
-            for (q, out) in stored
-                .chunks_exact(BOUND_LANES)
-                .zip(sums.chunks_exact_mut(BOUND_LANES))
-            {
-                for l in 0..BOUND_LANES {
-                    out[l] = f32::from(q[l]) * scales[l];
+            let (block, lane) = (j / BOUND_LANES, j % BOUND_LANES);
+            let sums = &mut self.sums[block * 3 * plane..(block + 1) * 3 * plane];
+            for (g, range) in starts.windows(2).enumerate() {
+                let (a, b) = (range[0], range[1]);
+                let (mut x, mut vx, mut vy) = (0.0f32, 0.0f32, 0.0f32);
+                for (&m, xy) in nrm[a..b].iter().zip(v[2 * a..2 * b].chunks_exact(2)) {
+                    x += m;
+                    vx += xy[0];
+                    vy += xy[1];
                 }
-            }
-            for (h, &s) in halves.iter_mut().zip(&scales) {
-                *h = 0.5 * s;
+                let at = g * BOUND_LANES + lane;
+                sums[at] = x;
+                sums[plane + at] = vx;
+                sums[2 * plane + at] = vy;
             }
         }
     }
@@ -132,12 +116,23 @@ impl GroupBounds {
     /// [`ShapeContexts`]: per descriptor three blocks of `stride` values, the first `groups`
     /// of each read.
     pub(crate) fn fill_planar(&mut self, planar: &[f32], n: usize, groups: usize, stride: usize) {
-        self.fill(
-            n,
-            groups,
-            |j, k| planar[(j * 3 + k / groups) * stride + k % groups],
-            |_| 0.0,
-        );
+        self.fill(n, groups, |j, k| {
+            planar[(j * 3 + k / groups) * stride + k % groups]
+        });
+    }
+
+    /// Descriptor `j`'s sums as a query of [`GroupBounds::bounds_into`], into `out`: planar
+    /// `[X | Ax | Ay]`, blocks of `groups` values (no padding).
+    pub(crate) fn query_into(&self, j: usize, out: &mut Vec<f32>) {
+        out.clear();
+        let (block, lane) = (j / BOUND_LANES, j % BOUND_LANES);
+        let first = block * 3 * self.groups * BOUND_LANES + lane;
+        out.extend((0..3 * self.groups).map(|k| {
+            self.sums
+                .get(first + k * BOUND_LANES)
+                .copied()
+                .unwrap_or(0.0)
+        }));
     }
 
     /// Fills the exact sums of every descriptor of `contexts`.
@@ -165,11 +160,7 @@ impl GroupBounds {
         let (qx, rest) = query.split_at(stride);
         let (qvx, qvy) = rest.split_at(stride);
         let plane = g * BOUND_LANES;
-        for (block, half) in self
-            .sums
-            .chunks_exact(3 * plane)
-            .zip(self.half_steps.chunks_exact(BOUND_LANES))
-        {
+        for block in self.sums.chunks_exact(3 * plane) {
             let (ys, rest) = block.split_at(plane);
             let (wxs, wys) = rest.split_at(plane);
             let mut acc = [0.0f32; BOUND_LANES];
@@ -184,12 +175,11 @@ impl GroupBounds {
                 .zip(wys.chunks_exact(BOUND_LANES))
             {
                 for l in 0..BOUND_LANES {
-                    let d = (x - y[l]).abs() - half[l];
-                    let d = if d > 0.0 { d } else { 0.0 };
+                    let d = x - y[l];
                     let (ex, ey) = (vx - wx[l], vy - wy[l]);
                     let (n1, n2) = (d * d, ex * ex + ey * ey);
                     let num = if n1 > n2 { n1 } else { n2 };
-                    acc[l] += num / (x + y[l] + half[l] + f32::MIN_POSITIVE);
+                    acc[l] += num / (x + y[l] + f32::MIN_POSITIVE);
                 }
             }
             out.extend(acc.iter().map(|&a| 0.5 * a * LOWER_BOUND_SLACK));
@@ -216,6 +206,8 @@ struct PruneScratch {
     norms: Vec<f32>,
     groups: GroupBounds,
     bounds: Vec<f32>,
+    /// The first bin of each group, then the bin count.
+    group_starts: Vec<usize>,
 }
 
 impl PruneScratch {
@@ -234,7 +226,17 @@ impl PruneScratch {
                 dequantize(cand.descriptor(j), cand.scales[j], v, nrm);
             }
         }
-        self.groups.fill_packed(cand);
+        // The bound's group sums, of exactly the values unpacked.
+        self.group_starts.clear();
+        for k in 0..bins {
+            let g = group_of_bin(k, cand.angular_bins, cand.angular_groups);
+            if g == self.group_starts.len() {
+                self.group_starts.push(k);
+            }
+        }
+        self.group_starts.push(bins);
+        self.groups
+            .fill_from_bins(cand.n, &self.group_starts, &self.vectors, &self.norms);
     }
 }
 
@@ -263,6 +265,7 @@ fn min_cost_to(
         norms,
         groups,
         bounds,
+        ..
     } = scratch;
     groups.bounds_into(q.groups, q.groups.len() / 3, bounds);
     let mut first = 0;
