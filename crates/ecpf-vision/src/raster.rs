@@ -413,10 +413,16 @@ impl Rasterizer {
         // behind it (camera y points down, z forward).
         let light = Vec3::new(-0.4, -0.7, -0.6);
         let light = light / light.norm();
-        for (i, (dst, src)) in out.pixels_mut().zip(background.pixels()).enumerate() {
-            let label = buffers.labels.as_raw()[i];
+        // The background everywhere in one copy, then the body's pixels over it.
+        out.copy_from_slice(background.as_raw());
+        for ((i, &label), dst) in buffers
+            .labels
+            .as_raw()
+            .iter()
+            .enumerate()
+            .zip(out.pixels_mut())
+        {
             if label == NO_SEGMENT {
-                *dst = *src;
                 continue;
             }
             let n = buffers.normals[i];

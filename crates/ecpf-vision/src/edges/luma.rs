@@ -2,6 +2,8 @@
 
 use image::GrayImage;
 
+use crate::simd::avx2_dispatch;
+
 /// The 8-bit gray image of `image` into `out` (resized to it). 8-bit gray is copied; 8-bit RGB
 /// gets the Rec. 709 luma `round((2126 R + 7152 G + 722 B) / 10000)` in one integer pass,
 /// several times faster than the `image` crate's colour-managed `to_luma8` and within one gray
@@ -14,14 +16,25 @@ pub fn luma_into(image: &image::DynamicImage, out: &mut GrayImage) {
             if out.dimensions() != rgb.dimensions() {
                 *out = GrayImage::new(rgb.width(), rgb.height());
             }
-            let dst: &mut [u8] = out;
-            for (o, px) in dst.iter_mut().zip(rgb.as_raw().chunks_exact(3)) {
-                let l = 2126 * u32::from(px[0]) + 7152 * u32::from(px[1]) + 722 * u32::from(px[2]);
-                *o = ((l + 5_000) / 10_000) as u8;
-            }
+            rgb_luma(rgb.as_raw(), out);
         }
         other => *out = other.to_luma8(),
     }
+}
+
+/// The Rec. 709 luma of interleaved 8-bit RGB `rgb` into `out`, one pixel per byte.
+#[inline(always)]
+fn rgb_luma_kernel(rgb: &[u8], out: &mut [u8]) {
+    for (o, px) in out.iter_mut().zip(rgb.chunks_exact(3)) {
+        let l = 2126 * u32::from(px[0]) + 7152 * u32::from(px[1]) + 722 * u32::from(px[2]);
+        *o = ((l + 5_000) / 10_000) as u8;
+    }
+}
+
+avx2_dispatch! {
+    /// [`rgb_luma_kernel`], with AVX2 where the CPU has it (the baseline target has no
+    /// vector multiply of 32-bit integers, so there the loop stays scalar).
+    fn rgb_luma(rgb: &[u8], out: &mut [u8]) = rgb_luma_kernel;
 }
 
 #[cfg(test)]
