@@ -50,7 +50,8 @@ pub(super) fn add_noise(image: &mut RgbImage, table: &[i8], seed: u64) {
         for (chunk, draw) in block.chunks_mut(4).zip(bytes.chunks_exact(8)) {
             for (px, index) in chunk.iter_mut().zip(draw.chunks_exact(2)) {
                 let n = table[usize::from(u16::from_le_bytes([index[0], index[1]]))];
-                *px = px.saturating_add_signed(n);
+                // Branch-free (a branch on the noise's sign mispredicts half the time).
+                *px = (i16::from(*px) + i16::from(n)).clamp(0, 255) as u8;
             }
         }
     }
