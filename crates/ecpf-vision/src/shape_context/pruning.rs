@@ -350,9 +350,10 @@ avx2_dispatch! {
 /// Cost: `r × Σ_S |S|` descriptor comparisons (for `r = 16`, 5 000 candidates of 100 points:
 /// 8·10⁶), each min found *exactly* but cheaply: every candidate descriptor first gets a lower
 /// bound of eq. (11) from per-(ring, quarter-turn) sums of its bin norms and vectors (20 terms
-/// instead of 60 bins, stored by [`ShapeContexts::compute_into`]), and the full eq. (11) is
+/// instead of 60 bins; the query's stored by [`ShapeContexts::compute_into`], a candidate's
+/// summed when it is unpacked, eight descriptors' bounds at a time), and the full eq. (11) is
 /// evaluated only where the bound is below the best distance so far (≈ 18 % of descriptors
-/// on random blob shapes). Parallel over candidates with rayon; the output is identical with
+/// on random blob shapes, about 20 % on walk's frames against the default set). Parallel over candidates with rayon; the output is identical with
 /// and without rayon. About 0.2 s for 5 000 candidates on a shared 2-core box (`shortlist`
 /// bench). Choose `representatives` with [`select_representatives`] (or `0..r` of points
 /// from [`sample_edge_points_into`]); [`DEFAULT_REPRESENTATIVE_COUNT`] is a good `r`.
