@@ -55,24 +55,6 @@ pub(crate) struct GroupBounds {
 }
 
 impl GroupBounds {
-    /// Fills the sums of `n` descriptors of `groups` groups: `value(j, k)` is entry `k` of
-    /// descriptor `j`'s planar `[norm sums | x sums | y sums]` (`3 × groups` entries).
-    #[inline(always)]
-    fn fill(&mut self, n: usize, groups: usize, value: impl Fn(usize, usize) -> f32) {
-        let blocks = n.div_ceil(BOUND_LANES);
-        self.n = n;
-        self.groups = groups;
-        self.sums.clear();
-        self.sums.resize(blocks * 3 * groups * BOUND_LANES, 0.0);
-        for j in 0..n {
-            let (block, lane) = (j / BOUND_LANES, j % BOUND_LANES);
-            let base = block * 3 * groups * BOUND_LANES + lane;
-            for k in 0..3 * groups {
-                self.sums[base + k * BOUND_LANES] = value(j, k);
-            }
-        }
-    }
-
     /// Fills the exact sums of `n` descriptors given as interleaved bin vectors `vectors`
     /// and bin norms `norms`, group `g` being bins `starts[g]..starts[g + 1]` (the bins of a
     /// group are contiguous, and `starts` ends with the bin count).
@@ -116,9 +98,20 @@ impl GroupBounds {
     /// [`ShapeContexts`]: per descriptor three blocks of `stride` values, the first `groups`
     /// of each read.
     pub(crate) fn fill_planar(&mut self, planar: &[f32], n: usize, groups: usize, stride: usize) {
-        self.fill(n, groups, |j, k| {
-            planar[(j * 3 + k / groups) * stride + k % groups]
-        });
+        self.n = n;
+        self.groups = groups;
+        self.sums.clear();
+        self.sums
+            .resize(n.div_ceil(BOUND_LANES) * 3 * groups * BOUND_LANES, 0.0);
+        for (j, sums) in planar.chunks_exact(3 * stride).take(n).enumerate() {
+            let (block, lane) = (j / BOUND_LANES, j % BOUND_LANES);
+            let base = block * 3 * groups * BOUND_LANES + lane;
+            for (plane, values) in sums.chunks_exact(stride).enumerate() {
+                for (g, &v) in values[..groups].iter().enumerate() {
+                    self.sums[base + (plane * groups + g) * BOUND_LANES] = v;
+                }
+            }
+        }
     }
 
     /// Descriptor `j`'s sums as a query of [`GroupBounds::bounds_into`], into `out`: planar
