@@ -48,6 +48,7 @@ pub use sampling::{
 
 use pruning::GROUP_LANES;
 
+use crate::simd::avx2_dispatch;
 use crate::{EdgePoint, Result, VisionError};
 
 #[cfg(feature = "rayon")]
@@ -581,25 +582,18 @@ impl BinGeometry<'_> {
             Some((o, inner)) => (inner, *o),
             None => (&[][..], 0.0),
         };
-        // Phase 1: the bin of every other point (a branch-light loop over structure-of-arrays).
-        for ((b, &x), &y) in bin_of.iter_mut().zip(self.xs).zip(self.ys) {
-            let (dx, dy) = (x - xi, y - yi);
-            let d2 = dx * dx + dy * dy;
-            let mut rb = 0u32;
-            for &e in inner {
-                rb += u32::from(d2 >= e);
-            }
-            let p = pseudo_angle(dx, dy);
-            let mut ab = 0u32;
-            for &e in self.angle_edges {
-                ab += u32::from(p >= e);
-            }
-            *b = if d2 > 0.0 && d2 < outer2 {
-                rb * self.angular_bins + ab
-            } else {
-                NO_BIN
-            };
-        }
+        // Phase 1: the bin of every other point, eight at a time (vectorised with AVX2).
+        bins_of(
+            xi,
+            yi,
+            self.xs,
+            self.ys,
+            inner,
+            outer2,
+            self.angle_edges,
+            self.angular_bins,
+            bin_of,
+        );
         // Phase 2: scatter-add the folded tangents, in point order (deterministic).
         for (j, &b) in bin_of.iter().enumerate() {
             if b != NO_BIN {
@@ -611,6 +605,99 @@ impl BinGeometry<'_> {
         for (nrm, v) in norms.iter_mut().zip(row.chunks_exact(2)) {
             *nrm = (v[0] * v[0] + v[1] * v[1]).sqrt();
         }
+    }
+}
+
+avx2_dispatch! {
+    /// The bin of each point `(xs[j], ys[j])` seen from `(xi, yi)`, [`NO_BIN`] outside the
+    /// outer radius and at the point itself; see [`bins_of_kernel`].
+    #[allow(clippy::too_many_arguments)]
+    fn bins_of(
+        xi: f32,
+        yi: f32,
+        xs: &[f32],
+        ys: &[f32],
+        inner_edges_px2: &[f32],
+        outer_px2: f32,
+        angle_edges: &[f32],
+        angular_bins: u32,
+        bin_of: &mut [u32],
+    ) = bins_of_kernel;
+}
+
+/// The kernel of [`bins_of`]: blocks of eight points in fixed-size arrays, each edge compared
+/// with a whole block, so that the compiler vectorises it; the same operations per point as
+/// the remainder's scalar loop, so the bins are the same in both (and on every target).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn bins_of_kernel(
+    xi: f32,
+    yi: f32,
+    xs: &[f32],
+    ys: &[f32],
+    inner_edges_px2: &[f32],
+    outer_px2: f32,
+    angle_edges: &[f32],
+    angular_bins: u32,
+    bin_of: &mut [u32],
+) {
+    const LANES: usize = 8;
+    let n = bin_of.len().min(xs.len()).min(ys.len());
+    let (bin_of, xs, ys) = (&mut bin_of[..n], &xs[..n], &ys[..n]);
+    let one = |x: f32, y: f32| -> u32 {
+        let (dx, dy) = (x - xi, y - yi);
+        let d2 = dx * dx + dy * dy;
+        let mut rb = 0u32;
+        for &e in inner_edges_px2 {
+            rb += u32::from(d2 >= e);
+        }
+        let p = pseudo_angle(dx, dy);
+        let mut ab = 0u32;
+        for &e in angle_edges {
+            ab += u32::from(p >= e);
+        }
+        if d2 > 0.0 && d2 < outer_px2 {
+            rb * angular_bins + ab
+        } else {
+            NO_BIN
+        }
+    };
+    let mut blocks = bin_of.chunks_exact_mut(LANES);
+    let mut x_blocks = xs.chunks_exact(LANES);
+    let mut y_blocks = ys.chunks_exact(LANES);
+    for ((b, x), y) in (&mut blocks).zip(&mut x_blocks).zip(&mut y_blocks) {
+        let (mut d2, mut p) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for k in 0..LANES {
+            let (dx, dy) = (x[k] - xi, y[k] - yi);
+            d2[k] = dx * dx + dy * dy;
+            p[k] = pseudo_angle(dx, dy);
+        }
+        let (mut rb, mut ab) = ([0u32; LANES], [0u32; LANES]);
+        for &e in inner_edges_px2 {
+            for k in 0..LANES {
+                rb[k] += u32::from(d2[k] >= e);
+            }
+        }
+        for &e in angle_edges {
+            for k in 0..LANES {
+                ab[k] += u32::from(p[k] >= e);
+            }
+        }
+        for k in 0..LANES {
+            b[k] = if d2[k] > 0.0 && d2[k] < outer_px2 {
+                rb[k] * angular_bins + ab[k]
+            } else {
+                NO_BIN
+            };
+        }
+    }
+    for ((b, &x), &y) in blocks
+        .into_remainder()
+        .iter_mut()
+        .zip(x_blocks.remainder())
+        .zip(y_blocks.remainder())
+    {
+        *b = one(x, y);
     }
 }
 
@@ -641,4 +728,50 @@ fn mean_pairwise_distance(xs: &[f32], ys: &[f32]) -> f64 {
     let total: f64 = (0..n).map(row_sum).sum();
     let pairs = n as f64 * (n as f64 - 1.0) / 2.0;
     total / pairs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The blocked (and, where the CPU has it, AVX2) bins are the plain per-point loop's, for
+    /// point counts that are and are not multiples of eight, with repeated points, points on
+    /// the bin edges' axes and points beyond the outer radius.
+    #[test]
+    fn blocked_bins_are_the_per_point_loops() {
+        let inner = [4.0f32, 25.0, 100.0, 400.0];
+        let outer = 1600.0f32;
+        let angle_edges: Vec<f32> = (1..12).map(|k| k as f32 / 3.0).collect();
+        let mut state = 5u64;
+        let mut coordinate = || {
+            state = ecpf_core::rng::splitmix64(state);
+            ((state >> 40) % 121) as f32 * 0.5 - 30.0
+        };
+        for n in [1usize, 7, 8, 9, 100, 203] {
+            let xs: Vec<f32> = (0..n).map(|_| coordinate()).collect();
+            let ys: Vec<f32> = (0..n).map(|_| coordinate()).collect();
+            for i in [0, n / 2, n - 1] {
+                let (xi, yi) = (xs[i], ys[i]);
+                let expected: Vec<u32> = xs
+                    .iter()
+                    .zip(&ys)
+                    .map(|(&x, &y)| {
+                        let (dx, dy) = (x - xi, y - yi);
+                        let d2 = dx * dx + dy * dy;
+                        let rb = inner.iter().filter(|&&e| d2 >= e).count() as u32;
+                        let p = pseudo_angle(dx, dy);
+                        let ab = angle_edges.iter().filter(|&&e| p >= e).count() as u32;
+                        if d2 > 0.0 && d2 < outer {
+                            rb * 12 + ab
+                        } else {
+                            NO_BIN
+                        }
+                    })
+                    .collect();
+                let mut got = vec![0u32; n];
+                bins_of(xi, yi, &xs, &ys, &inner, outer, &angle_edges, 12, &mut got);
+                assert_eq!(got, expected, "n = {n}, i = {i}");
+            }
+        }
+    }
 }

@@ -191,14 +191,15 @@ fn quantize(v: f32, scale: f32) -> i16 {
     }
 }
 
-/// `x.round() as i32` for `|x| < 2¹⁵` (and NaN, which gives 0), without the call to the C
-/// library's `roundf` that `f32::round` is on the baseline x86-64 target; larger magnitudes
-/// give `x.round() as i32` too, through the call. `x − trunc(x)` is exact in `f32` for such
-/// `x`, so the comparisons with ½ decide exactly as `roundf` does.
+/// `x.round() as i32` (saturating; NaN gives 0), without the C library's `roundf` that
+/// `f32::round` calls on the baseline x86-64 target. Below 2²³ in magnitude, `x − trunc(x)` is
+/// exact in `f32`, so the comparisons with ½ decide exactly as `roundf` does; from 2²³ on,
+/// every `f32` is a whole number and the cast alone is the rounding. (With a library call in
+/// the large branch, the compiler called `roundf` for every value and selected.)
 #[inline(always)]
 fn round_to_i32(x: f32) -> i32 {
-    if x.abs() >= 32_768.0 {
-        return x.round() as i32;
+    if x.abs() >= 8_388_608.0 {
+        return x as i32;
     }
     let t = x as i32; // truncates towards zero; NaN gives 0
     let frac = x - t as f32;
@@ -233,7 +234,8 @@ mod tests {
     use super::round_to_i32;
 
     /// The rounding without `roundf` gives `f32::round`'s integer at halves, just below and
-    /// above them, at the cut-over to the library call, and for NaN and infinities.
+    /// above them, around 2²³ (where every `f32` becomes whole) and `i32`'s range, and for NaN
+    /// and infinities.
     #[test]
     fn rounding_without_the_library_call_is_f32_round() {
         let mut values = vec![
@@ -251,8 +253,17 @@ mod tests {
             -32_767.5,
             32_768.0,
             -32_768.5,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            -8_388_609.0,
+            2_147_483_520.0,
+            2_147_483_648.0,
+            -2_147_483_648.0,
+            -2_147_483_904.0,
             1e9,
             -1e9,
+            3e38,
             f32::NAN,
             f32::INFINITY,
             f32::NEG_INFINITY,
@@ -263,6 +274,7 @@ mod tests {
             state = ecpf_core::rng::splitmix64(state);
             let u = (state >> 40) as f32 / (1u64 << 24) as f32;
             values.push((u - 0.5) * 70_000.0);
+            values.push((u - 0.5) * 4.0e7);
             // Halves and their neighbours.
             let half = ((state & 0xFFFF) as f32 - 32_768.0) + 0.5;
             values.extend([
