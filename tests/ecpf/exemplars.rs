@@ -2,17 +2,20 @@
 //! files and a cache that can be trusted.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use ecpf::exemplars::{
     BUILDER_VERSION, BuildParams, CANONICAL_DIGESTS, CMU_EVALUATION_FILE, CacheStatus,
-    TrainingTake, build_exemplar_set, cache_file_name, cached_exemplar_set, canonical_exemplars,
-    fnv1a64, info_text, load_exemplar_set, load_provenance, save_exemplar_set, sidecar_path,
+    TrainingTake, build_exemplar_set, cache_file_name, cached_exemplar_set, cached_matcher,
+    canonical_exemplars, fnv1a64, info_text, load_exemplar_set, load_provenance, save_exemplar_set,
+    shapeme_index_file_name, sidecar_path,
 };
 use ecpf::gait::Motion;
 use ecpf::synth::{self, EVALUATION_SEEDS};
 use ecpf::training::{TrainingOptions, training_poses};
 use ecpf::{Error, Silent};
 use ecpf_core::{BodyModel, BodyState, dof};
+use ecpf_vision::{ExemplarMatcher, ExemplarSet, MatchParams, ShapemeIndex};
 
 use crate::{small_exemplar_params as small_params, small_exemplar_set as small_set};
 
@@ -242,6 +245,79 @@ fn save_load_round_trip_and_refusals() {
         Err(Error::Io { path, .. }) if path == missing
     ));
     assert_eq!(load_provenance(&missing).unwrap(), None);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A matcher's shapeme stage is learned once, saved beside the sets, and read back the same;
+/// an index of another set or count is refused, and a corrupted file is replaced.
+#[test]
+fn the_shapeme_index_is_cached_and_gives_the_same_matcher() {
+    let dir = temp_dir("shapemes");
+    let set = Arc::new(small_set().0.clone());
+    let params = MatchParams {
+        prefilter: set.len() / 2,
+        shapemes: 8,
+        ..MatchParams::default()
+    };
+    let fresh = ExemplarMatcher::new(Arc::clone(&set), params).unwrap();
+    let learned = fresh
+        .shapeme_index()
+        .expect("a prefilter under the set's size");
+    assert_eq!(learned.codebook().len(), 8);
+    assert_eq!(learned.histograms().len(), 8 * set.len());
+
+    let first = cached_matcher(Arc::clone(&set), params, Some(&dir)).unwrap();
+    let file = dir.join(shapeme_index_file_name(&set, 8));
+    assert!(file.is_file(), "{}", file.display());
+    assert_eq!(first.shapeme_index(), Some(learned));
+    let bytes = std::fs::read(&file).unwrap();
+    // A copy of the set read from its bytes has the same checksum, so it finds the file.
+    let reloaded = Arc::new(ExemplarSet::from_bytes(&set.to_bytes()).unwrap());
+    assert_eq!(reloaded.checksum(), set.checksum());
+    let second = cached_matcher(Arc::clone(&reloaded), params, Some(&dir)).unwrap();
+    assert_eq!(second.shapeme_index(), Some(learned));
+    // Without a folder, it is learned.
+    let uncached = cached_matcher(Arc::clone(&set), params, None).unwrap();
+    assert_eq!(uncached.shapeme_index(), Some(learned));
+
+    // Another set, another count: refused by the index, and another file name.
+    let fewer = ExemplarSet::new(*set.params(), set.exemplars()[1..].to_vec()).unwrap();
+    let message = ShapemeIndex::from_bytes(&bytes, &fewer)
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("this exemplar set"), "{message}");
+    assert_ne!(
+        shapeme_index_file_name(&fewer, 8),
+        shapeme_index_file_name(&set, 8)
+    );
+    let index = ShapemeIndex::from_bytes(&bytes, &set).unwrap();
+    let other_count = MatchParams {
+        shapemes: 9,
+        ..params
+    };
+    let message = ExemplarMatcher::with_shapeme_index(Arc::clone(&set), other_count, index)
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("shapeme count"), "{message}");
+    assert_ne!(
+        shapeme_index_file_name(&set, 9),
+        shapeme_index_file_name(&set, 8)
+    );
+
+    // Truncated and corrupted bytes are refused; a corrupted file is learned again and replaced.
+    for bad in [&bytes[..bytes.len() - 3], &bytes[..20]] {
+        assert!(ShapemeIndex::from_bytes(bad, &set).is_err());
+    }
+    let mut flipped = bytes.clone();
+    flipped[60] ^= 1;
+    let message = ShapemeIndex::from_bytes(&flipped, &set)
+        .unwrap_err()
+        .to_string();
+    assert!(message.contains("checksum"), "{message}");
+    std::fs::write(&file, &flipped).unwrap();
+    let third = cached_matcher(Arc::clone(&set), params, Some(&dir)).unwrap();
+    assert_eq!(third.shapeme_index(), Some(learned));
+    assert_eq!(std::fs::read(&file).unwrap(), bytes);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -25,7 +25,7 @@ use crate::shape_context::{
     ShapeContexts, capped_cost_matrix_into, sample_edge_points_with, select_representatives,
     shortlist,
 };
-use crate::shapeme::{ShapemeCodebook, chi_squared};
+use crate::shapeme::{ShapemeIndex, chi_squared};
 use crate::tps::ThinPlateSpline;
 #[cfg(feature = "rayon")]
 use rayon::prelude::*;
@@ -445,16 +445,11 @@ pub struct ExemplarMatcher {
     ranked: Vec<(f32, usize)>,
 }
 
-/// The shapeme stage of [`ExemplarMatcher`]: the codebook and every exemplar's histogram.
-#[derive(Debug, Clone)]
-struct ShapemeIndex {
-    codebook: ShapemeCodebook,
-    /// `set.len() × codebook.len()` histograms.
-    histograms: Vec<f32>,
+/// Whether a matcher with `params` over `set` ranks by shapemes first: a prefilter that keeps
+/// fewer exemplars than the set holds.
+fn uses_shapemes(set: &ExemplarSet, params: &MatchParams) -> bool {
+    params.prefilter > 0 && params.prefilter < set.len()
 }
-
-/// Seed of the shapeme codebook's k-means++ seeding (the codebook is a function of the set).
-const SHAPEME_SEED: u64 = 0x0053_4841_5045_4d45; // "SHAPEME"
 
 impl ExemplarMatcher {
     /// A matcher over `set`: an [`ExemplarSet`], or an `Arc` of one to share it between
@@ -467,36 +462,8 @@ impl ExemplarMatcher {
             });
         }
         params.validate()?;
-        let shapemes = if params.prefilter > 0 && params.prefilter < set.len() {
-            let codebook = ShapemeCodebook::train(set.contexts(), params.shapemes, SHAPEME_SEED)?;
-            let one = |unpacked: &mut ShapeContexts, contexts: &PackedShapeContexts| {
-                contexts.unpack_into(unpacked);
-                let mut h = Vec::new();
-                codebook.histogram_into(unpacked, &mut h).map(|()| h)
-            };
-            // In parallel over exemplars where rayon is on; the first error in the set's order.
-            #[cfg(feature = "rayon")]
-            let each: Vec<Result<Vec<f32>>> = set
-                .contexts()
-                .par_iter()
-                .map_init(ShapeContexts::new, one)
-                .collect();
-            #[cfg(not(feature = "rayon"))]
-            let each: Vec<Result<Vec<f32>>> = {
-                let mut unpacked = ShapeContexts::new();
-                set.contexts()
-                    .iter()
-                    .map(|c| one(&mut unpacked, c))
-                    .collect()
-            };
-            let mut histograms = Vec::with_capacity(set.len() * codebook.len());
-            for h in each {
-                histograms.extend_from_slice(&h?);
-            }
-            Some(ShapemeIndex {
-                codebook,
-                histograms,
-            })
+        let shapemes = if uses_shapemes(&set, &params) {
+            Some(ShapemeIndex::build(&set, params.shapemes)?)
         } else {
             None
         };
@@ -512,6 +479,50 @@ impl ExemplarMatcher {
         })
     }
 
+    /// [`ExemplarMatcher::new`] with its shapeme stage from `index` (saved by an earlier
+    /// matcher over the same set, [`ExemplarMatcher::shapeme_index`]) instead of learned: the
+    /// same matcher, without the codebook's k-means and the histograms of every exemplar.
+    /// Where `params` use no shapeme stage the index is not needed and is ignored.
+    ///
+    /// # Errors
+    /// As [`ExemplarMatcher::new`], and [`VisionError::InvalidParameter`] when `index` was made
+    /// from another set (by [`ExemplarSet::checksum`]) or with another shapeme count.
+    pub fn with_shapeme_index(
+        set: impl Into<Arc<ExemplarSet>>,
+        params: MatchParams,
+        index: ShapemeIndex,
+    ) -> Result<Self> {
+        let set: Arc<ExemplarSet> = set.into();
+        if set.is_empty() {
+            return Err(VisionError::Empty {
+                what: "exemplar set",
+            });
+        }
+        params.validate()?;
+        let shapemes = if uses_shapemes(&set, &params) {
+            index.check_belongs(&set, params.shapemes)?;
+            Some(index)
+        } else {
+            None
+        };
+        Ok(Self {
+            set,
+            params,
+            scratches: Vec::new(),
+            representatives: Vec::new(),
+            candidates: Vec::new(),
+            shapemes,
+            histogram: Vec::new(),
+            ranked: Vec::new(),
+        })
+    }
+
+    /// The shapeme stage's codebook and histograms, to save for
+    /// [`ExemplarMatcher::with_shapeme_index`]; `None` when the settings use no shapeme stage.
+    pub fn shapeme_index(&self) -> Option<&ShapemeIndex> {
+        self.shapemes.as_ref()
+    }
+
     /// Indices of the exemplars the representative-shape-context pruning looks at, in
     /// increasing order: the `prefilter` nearest to `frame` by the χ² distance of shapeme
     /// histograms (ties to the lower index), or every exemplar without a shapeme stage.
@@ -520,13 +531,13 @@ impl ExemplarMatcher {
             return Ok(None);
         };
         index
-            .codebook
+            .codebook()
             .histogram_into(&frame.contexts, &mut self.histogram)?;
-        let k = index.codebook.len().max(1);
+        let k = index.codebook().len().max(1);
         self.ranked.clear();
         self.ranked.extend(
             index
-                .histograms
+                .histograms()
                 .chunks_exact(k)
                 .enumerate()
                 .map(|(e, h)| (chi_squared(&self.histogram, h), e)),

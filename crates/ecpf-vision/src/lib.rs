@@ -3,6 +3,7 @@
 
 mod assignment;
 mod background;
+mod bytes;
 mod edges;
 mod error;
 mod estimate;
@@ -22,6 +23,7 @@ pub use assignment::*;
 pub use background::cleanup::*;
 pub use background::model::*;
 pub use background::silhouettes::{SilhouetteParams, Silhouettes};
+pub use bytes::fnv1a64;
 pub use edges::*;
 pub use error::{Result, VisionError};
 pub use estimate::{
@@ -56,7 +58,10 @@ pub use raster::{
     RenderBuffers, body_cylinders, contour_lines,
 };
 pub use shape_context::*;
-pub use shapeme::{MAX_TRAINING_DESCRIPTORS, ShapemeCodebook, chi_squared};
+pub use shapeme::{
+    MAX_TRAINING_DESCRIPTORS, SHAPEME_INDEX_MAGIC, SHAPEME_INDEX_VERSION, ShapemeCodebook,
+    ShapemeIndex, chi_squared,
+};
 pub use tps::ThinPlateSpline;
 pub use tracker::{
     FilterKind, FrameResult, ReferenceParts, STATURE_TOLERANCE, StepTimes, Tracker, TrackerConfig,

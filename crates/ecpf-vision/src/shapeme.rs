@@ -13,6 +13,8 @@
 //! Deterministic: the same descriptors and settings give the same codebook, with or without
 //! rayon (every descriptor is assigned independently; sums run in index order).
 
+use crate::bytes::{Reader, Writer};
+use crate::exemplar::set::ExemplarSet;
 use crate::shape_context::{
     GroupBounds, PackedShapeContexts, ShapeContexts, bin_layout_mismatch, descriptor_cost,
     group_layout, group_sums_into,
@@ -28,6 +30,205 @@ pub const MAX_TRAINING_DESCRIPTORS: usize = 20_000;
 
 /// Lloyd iterations of the training (fewer when no assignment changes).
 const LLOYD_ITERATIONS: usize = 12;
+
+/// Seed of the shapeme codebook's k-means++ seeding in [`ShapemeIndex::build`] (the codebook
+/// is a function of the set).
+const SHAPEME_SEED: u64 = 0x0053_4841_5045_4d45; // "SHAPEME"
+
+/// First bytes of a shapeme index file ([`ShapemeIndex::to_bytes`]).
+pub const SHAPEME_INDEX_MAGIC: &[u8; 8] = b"ECPFSHM\0";
+
+/// Version of the shapeme index format.
+pub const SHAPEME_INDEX_VERSION: u32 = 1;
+
+/// The shapeme stage of an [`crate::ExemplarMatcher`] over one set: the codebook learned from
+/// the set's descriptors and every exemplar's histogram over it.
+///
+/// Learning it is most of a matcher's start-up (about half a second for the default set on two
+/// cores), so it can be saved ([`ShapemeIndex::to_bytes`]) and given to a later matcher over
+/// the same set ([`crate::ExemplarMatcher::with_shapeme_index`]). The bytes name the set (its
+/// [`ExemplarSet::checksum`]) and the shapeme count they were made with, and end with a
+/// checksum, so an index is never used with another set or another setting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapemeIndex {
+    set_checksum: u64,
+    shapemes: usize,
+    codebook: ShapemeCodebook,
+    /// `set.len() × codebook.len()` histograms.
+    histograms: Vec<f32>,
+}
+
+impl ShapemeIndex {
+    /// Learns `shapemes` shapemes from `set` and computes every exemplar's histogram.
+    ///
+    /// # Errors
+    /// As [`ShapemeCodebook::train`].
+    pub fn build(set: &ExemplarSet, shapemes: usize) -> Result<Self> {
+        let codebook = ShapemeCodebook::train(set.contexts(), shapemes, SHAPEME_SEED)?;
+        let one = |unpacked: &mut ShapeContexts, contexts: &PackedShapeContexts| {
+            contexts.unpack_into(unpacked);
+            let mut h = Vec::new();
+            codebook.histogram_into(unpacked, &mut h).map(|()| h)
+        };
+        // In parallel over exemplars where rayon is on; the first error in the set's order.
+        #[cfg(feature = "rayon")]
+        let each: Vec<Result<Vec<f32>>> = set
+            .contexts()
+            .par_iter()
+            .map_init(ShapeContexts::new, one)
+            .collect();
+        #[cfg(not(feature = "rayon"))]
+        let each: Vec<Result<Vec<f32>>> = {
+            let mut unpacked = ShapeContexts::new();
+            set.contexts()
+                .iter()
+                .map(|c| one(&mut unpacked, c))
+                .collect()
+        };
+        let mut histograms = Vec::with_capacity(set.len() * codebook.len());
+        for h in each {
+            histograms.extend_from_slice(&h?);
+        }
+        Ok(Self {
+            set_checksum: set.checksum(),
+            shapemes,
+            codebook,
+            histograms,
+        })
+    }
+
+    /// The codebook.
+    pub fn codebook(&self) -> &ShapemeCodebook {
+        &self.codebook
+    }
+
+    /// Every exemplar's histogram, `codebook().len()` values each, in the set's order.
+    pub fn histograms(&self) -> &[f32] {
+        &self.histograms
+    }
+
+    /// Checks that the index was made from `set` with `shapemes` shapemes.
+    pub(crate) fn check_belongs(&self, set: &ExemplarSet, shapemes: usize) -> Result<()> {
+        if self.set_checksum != set.checksum() {
+            return Err(VisionError::InvalidParameter {
+                name: "shapeme index",
+                value: format!("made from the set with checksum {:016x}", self.set_checksum),
+                expected: "an index made from this exemplar set",
+            });
+        }
+        if self.shapemes != shapemes {
+            return Err(VisionError::InvalidParameter {
+                name: "shapeme index",
+                value: format!("{} shapemes", self.shapemes),
+                expected: "an index made with the matcher's shapeme count",
+            });
+        }
+        Ok(())
+    }
+
+    /// Serialises the index: the magic word, the version, the set's checksum, the exemplar
+    /// count, the shapeme count asked for, the bin layout, the codebook's centres and bin
+    /// norms, the histograms, and an FNV-1a checksum of everything before it.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let book = &self.codebook;
+        let mut w = Writer::default();
+        w.bytes(SHAPEME_INDEX_MAGIC);
+        w.u32(SHAPEME_INDEX_VERSION);
+        w.u64(self.set_checksum);
+        w.u64((self.histograms.len() / book.len().max(1)) as u64);
+        w.u64(self.shapemes as u64);
+        w.u32(book.radial_bins as u32);
+        w.u32(book.angular_bins as u32);
+        w.u64(book.len() as u64);
+        for &v in book
+            .centers
+            .iter()
+            .chain(&book.norms)
+            .chain(&self.histograms)
+        {
+            w.f32(v);
+        }
+        w.finish()
+    }
+
+    /// Parses an index written by [`ShapemeIndex::to_bytes`] for `set`.
+    ///
+    /// # Errors
+    /// [`VisionError::InvalidParameter`] for another magic word or version, or an index of
+    /// another set (by [`ExemplarSet::checksum`]) or bin layout; [`VisionError::Corrupt`] for
+    /// truncated or corrupted bytes, counts that do not fit them and non-finite values.
+    pub fn from_bytes(bytes: &[u8], set: &ExemplarSet) -> Result<Self> {
+        const WHAT: &str = "shapeme index";
+        if bytes.len() < SHAPEME_INDEX_MAGIC.len()
+            || &bytes[..SHAPEME_INDEX_MAGIC.len()] != SHAPEME_INDEX_MAGIC
+        {
+            return Err(VisionError::InvalidParameter {
+                name: WHAT,
+                value: "its first bytes".to_string(),
+                expected: "an ecpf shapeme index (magic ECPFSHM)",
+            });
+        }
+        let r = &mut Reader::checked(WHAT, bytes, SHAPEME_INDEX_MAGIC.len())?;
+        let version = r.u32()?;
+        if version != SHAPEME_INDEX_VERSION {
+            return Err(VisionError::InvalidParameter {
+                name: "shapeme index version",
+                value: version.to_string(),
+                expected: "version 1",
+            });
+        }
+        let set_checksum = r.u64()?;
+        let exemplars = r.u64()?;
+        let shapemes = r.u64()?;
+        let (radial_bins, angular_bins) = (r.u32()? as usize, r.u32()? as usize);
+        let k = r.u64()?;
+        let params = set.params();
+        if set_checksum != set.checksum() || exemplars != set.len() as u64 {
+            return Err(VisionError::InvalidParameter {
+                name: WHAT,
+                value: format!(
+                    "made from a set of {exemplars} exemplars with checksum {set_checksum:016x}"
+                ),
+                expected: "an index made from this exemplar set",
+            });
+        }
+        if (radial_bins, angular_bins) != (params.radial_bins, params.angular_bins) {
+            return Err(bin_layout_mismatch(
+                "shapeme index bins",
+                (params.radial_bins, params.angular_bins),
+                (radial_bins, angular_bins),
+            ));
+        }
+        let bins = params.bins() as u64;
+        // Centres (2 values a bin), norms (1) and histograms, all 4 bytes each.
+        let values = k
+            .checked_mul(3 * bins)
+            .and_then(|v| v.checked_add(exemplars.checked_mul(k)?))
+            .and_then(|v| v.checked_mul(4));
+        if k == 0 || k > shapemes || values != Some(r.remaining() as u64) {
+            return Err(r.corrupt("a shapeme count whose values fill the file"));
+        }
+        let (k, bins) = (k as usize, bins as usize);
+        let centers = r.finite_f32s(k * 2 * bins, "finite shapeme centres")?;
+        let norms = r.finite_f32s(k * bins, "finite shapeme norms")?;
+        let histograms = r.finite_f32s(set.len() * k, "finite histograms")?;
+        let mut codebook = ShapemeCodebook {
+            bins,
+            radial_bins,
+            angular_bins,
+            centers,
+            norms,
+            bounds: GroupBounds::default(),
+        };
+        codebook.refresh_bounds();
+        Ok(Self {
+            set_checksum,
+            shapemes: shapemes as usize,
+            codebook,
+            histograms,
+        })
+    }
+}
 
 /// A learned codebook of shapemes.
 #[derive(Debug, Clone, PartialEq)]

@@ -19,14 +19,20 @@
 //! the file format version and the bytes of every training file, so a change of any of them
 //! builds a new set. A cached file is used only when its sidecar's key and digest match the
 //! file; otherwise it is rebuilt and the status says why ([`CacheStatus::Rebuilt`]).
+//!
+//! A matcher's shapeme stage (its codebook and every exemplar's histogram, about half a second
+//! to learn) is cached beside the sets by [`cached_matcher`], under a name that carries the
+//! set's checksum and the shapeme count ([`shapeme_index_file_name`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use ecpf_core::Real;
 use ecpf_vision::{
-    BuildReport, EXEMPLAR_FORMAT_VERSION, Exemplar, ExemplarSet, FeatureParams, Progress,
-    SelectionParams, ViewGrid, VisionError,
+    BuildReport, EXEMPLAR_FORMAT_VERSION, Exemplar, ExemplarMatcher, ExemplarSet, FeatureParams,
+    MatchParams, Progress, SHAPEME_INDEX_VERSION, SelectionParams, ShapemeIndex, ViewGrid,
+    VisionError,
 };
 use serde::{Deserialize, Serialize};
 
@@ -186,15 +192,7 @@ pub struct Provenance {
     pub set_digest: String,
 }
 
-/// 64-bit FNV-1a.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
+pub use ecpf_vision::fnv1a64;
 
 /// Builds the exemplar set of `params`: the training poses of [`crate::training`], chosen and
 /// rendered by [`ecpf_vision::build_exemplar_set`]. Deterministic: the same parameters give
@@ -523,6 +521,44 @@ pub fn cached_exemplar_set(
         (Ok(()), None) => CacheStatus::Built(path),
     };
     Ok((set, status))
+}
+
+/// The cache file name of `set`'s shapeme index with `shapemes` shapemes: the index format's
+/// version, the set's [`ExemplarSet::checksum`] and the count.
+pub fn shapeme_index_file_name(set: &ExemplarSet, shapemes: usize) -> String {
+    format!(
+        "shapemes-v{SHAPEME_INDEX_VERSION}-{:016x}-{shapemes}.ecpfs",
+        set.checksum()
+    )
+}
+
+/// The matcher over `set` with `params`, as [`ExemplarMatcher::new`] makes it, with its
+/// shapeme stage read from the cache folder `dir` ([`shapeme_index_file_name`]) when a file
+/// for this set and count is there and loads, else learned and written there through a staged
+/// file. The cache only saves time: a file that does not load is replaced, and one that
+/// cannot be written (or no `dir`) leaves the next start as slow as this one.
+pub fn cached_matcher(
+    set: Arc<ExemplarSet>,
+    params: MatchParams,
+    dir: Option<&Path>,
+) -> Result<ExemplarMatcher> {
+    let Some(dir) = dir else {
+        return Ok(ExemplarMatcher::new(set, params)?);
+    };
+    let path = dir.join(shapeme_index_file_name(&set, params.shapemes));
+    let cached = std::fs::read(&path)
+        .ok()
+        .and_then(|bytes| ShapemeIndex::from_bytes(&bytes, &set).ok());
+    if let Some(index) = cached {
+        return Ok(ExemplarMatcher::with_shapeme_index(set, params, index)?);
+    }
+    let matcher = ExemplarMatcher::new(set, params)?;
+    if let Some(index) = matcher.shapeme_index() {
+        let _ = std::fs::create_dir_all(dir)
+            .map_err(|e| io_error(dir, e))
+            .and_then(|()| crate::atomic::write_file(&path, &index.to_bytes()));
+    }
+    Ok(matcher)
 }
 
 /// A human-readable summary of `set` for `ecpf exemplars info`: the count, the shape-context

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 use ecpf::eval::{Condition, materialize, run_take, suite_conditions, suite_table, suite_takes};
 use ecpf_cli::config::ConfigFile;
-use ecpf_vision::{ExemplarMatcher, FilterKind};
+use ecpf_vision::FilterKind;
 
 use super::args::EvalArgs;
 use super::failure::{BadInput, bad, output_error};
@@ -72,7 +72,9 @@ pub(super) fn eval_command(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         ecpf::atomic::check_target_dir(dir, args.force).map_err(output_error)?;
     }
     let exemplars = load_exemplars(args.exemplars.as_deref(), false)?;
-    let matcher = ExemplarMatcher::new(exemplars, config.matching).map_err(bad)?;
+    let matcher =
+        ecpf::exemplars::cached_matcher(exemplars, config.matching, default_cache_dir().as_deref())
+            .map_err(bad)?;
     let mut rows = Vec::new();
     for spec in &takes {
         eprintln!("take `{}`: {} at {} Hz", spec.name, spec.file, spec.fps);

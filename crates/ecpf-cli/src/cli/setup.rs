@@ -90,9 +90,15 @@ impl Setup {
     }
 
     /// The exemplar matcher over `set` with the configuration's matching settings. Its shapeme
-    /// codebook is learned here, once; every tracker of the command gets a copy.
+    /// codebook is learned here once (or read from the cache folder, where an earlier command
+    /// left it); every tracker of the command gets a copy.
     pub(super) fn matcher(&self, set: &Arc<ExemplarSet>) -> anyhow::Result<ExemplarMatcher> {
-        ExemplarMatcher::new(Arc::clone(set), self.config.matching).map_err(bad)
+        ecpf::exemplars::cached_matcher(
+            Arc::clone(set),
+            self.config.matching,
+            default_cache_dir().as_deref(),
+        )
+        .map_err(bad)
     }
 
     pub(super) fn tracker(

@@ -3,6 +3,7 @@
 use ecpf_core::lift::{BONE_COUNT, DepthOrder};
 use ecpf_core::{BodyState, JOINT_COUNT, Pt2, Real, STATE_DIM};
 
+use crate::bytes::{Reader, Writer};
 use crate::error::{Result, VisionError};
 use crate::points::EdgePoint;
 use crate::shape_context::{
@@ -105,6 +106,8 @@ pub struct ExemplarSet {
     params: ShapeContextParams,
     exemplars: Vec<Exemplar>,
     contexts: Vec<PackedShapeContexts>,
+    /// [`ExemplarSet::checksum`], once known (read with the file, or computed on first use).
+    checksum: std::sync::OnceLock<u64>,
 }
 
 impl ExemplarSet {
@@ -137,6 +140,7 @@ impl ExemplarSet {
             params,
             exemplars,
             contexts,
+            checksum: std::sync::OnceLock::new(),
         })
     }
 
@@ -207,9 +211,19 @@ impl ExemplarSet {
             w.u32(e.source.len() as u32);
             w.bytes(e.source.as_bytes());
         }
-        let checksum = fnv1a64(&w.buf);
-        w.u64(checksum);
-        w.buf
+        w.finish()
+    }
+
+    /// The FNV-1a checksum that the set's file ([`ExemplarSet::to_bytes`]) ends with: the same
+    /// for every copy of the set, it ties derived data cached between runs (a
+    /// [`crate::ShapemeIndex`]) to the set.
+    pub fn checksum(&self) -> u64 {
+        *self.checksum.get_or_init(|| {
+            let bytes = self.to_bytes();
+            let mut tail = [0u8; 8];
+            tail.copy_from_slice(&bytes[bytes.len() - 8..]);
+            u64::from_le_bytes(tail)
+        })
     }
 
     /// Parses a set written by [`ExemplarSet::to_bytes`]. Errors say what is wrong and at which
@@ -232,11 +246,12 @@ impl ExemplarSet {
         if bytes.len() < EXEMPLAR_MAGIC.len() + 4 + 8 {
             return Err(corrupt(bytes.len(), "a complete header"));
         }
-        let mut r = Reader {
+        let mut header = Reader {
+            what: "exemplar file",
             bytes,
             pos: EXEMPLAR_MAGIC.len(),
         };
-        let version = r.u32()?;
+        let version = header.u32()?;
         if version != EXEMPLAR_FORMAT_VERSION {
             return Err(VisionError::InvalidParameter {
                 name: "exemplar file version",
@@ -244,20 +259,12 @@ impl ExemplarSet {
                 expected: "version 2 (rebuild the set with `ecpf exemplars build`)",
             });
         }
-        let body_end = bytes.len() - 8;
-        let stored = u64::from_le_bytes(
-            bytes[body_end..]
+        let r = &mut Reader::checked("exemplar file", bytes, header.pos)?;
+        let checksum = std::sync::OnceLock::from(u64::from_le_bytes(
+            bytes[bytes.len() - 8..]
                 .try_into()
-                .map_err(|_| corrupt(body_end, "a checksum"))?,
-        );
-        if fnv1a64(&bytes[..body_end]) != stored {
-            return Err(corrupt(
-                body_end,
-                "a matching checksum (the file is corrupted)",
-            ));
-        }
-        let r = &mut r;
-        r.bytes = &bytes[..body_end];
+                .map_err(|_| corrupt(bytes.len(), "a checksum"))?,
+        ));
         let params = ShapeContextParams {
             radial_bins: r.u32()? as usize,
             angular_bins: r.u32()? as usize,
@@ -376,87 +383,9 @@ impl ExemplarSet {
         if r.remaining() != 0 {
             return Err(corrupt(r.pos, "no bytes after the last exemplar"));
         }
-        Self::new(params, exemplars)
-    }
-}
-
-/// 64-bit FNV-1a.
-fn fnv1a64(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-#[derive(Default)]
-struct Writer {
-    buf: Vec<u8>,
-}
-
-impl Writer {
-    fn bytes(&mut self, b: &[u8]) {
-        self.buf.extend_from_slice(b);
-    }
-    fn u32(&mut self, v: u32) {
-        self.bytes(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.bytes(&v.to_le_bytes());
-    }
-    fn f32(&mut self, v: f32) {
-        self.bytes(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.bytes(&v.to_le_bytes());
-    }
-}
-
-struct Reader<'a> {
-    bytes: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn remaining(&self) -> usize {
-        self.bytes.len().saturating_sub(self.pos)
-    }
-
-    fn take(&mut self, n: usize) -> Result<&'a [u8]> {
-        if n > self.remaining() {
-            return Err(VisionError::Corrupt {
-                what: "exemplar file",
-                offset: self.pos,
-                expected: "more bytes (the file is truncated)",
-            });
-        }
-        let s = &self.bytes[self.pos..self.pos + n];
-        self.pos += n;
-        Ok(s)
-    }
-
-    fn array<const N: usize>(&mut self) -> Result<[u8; N]> {
-        let s = self.take(N)?;
-        let mut a = [0u8; N];
-        a.copy_from_slice(s);
-        Ok(a)
-    }
-
-    fn u8(&mut self) -> Result<u8> {
-        Ok(self.array::<1>()?[0])
-    }
-    fn u32(&mut self) -> Result<u32> {
-        Ok(u32::from_le_bytes(self.array()?))
-    }
-    fn u64(&mut self) -> Result<u64> {
-        Ok(u64::from_le_bytes(self.array()?))
-    }
-    fn f32(&mut self) -> Result<f32> {
-        Ok(f32::from_le_bytes(self.array()?))
-    }
-    fn f64(&mut self) -> Result<f64> {
-        Ok(f64::from_le_bytes(self.array()?))
+        let mut set = Self::new(params, exemplars)?;
+        set.checksum = checksum;
+        Ok(set)
     }
 }
 
@@ -498,6 +427,7 @@ mod tests {
             params,
             exemplars,
             contexts: Vec::new(),
+            checksum: std::sync::OnceLock::new(),
         };
         set.to_bytes()
     }
