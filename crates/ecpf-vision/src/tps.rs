@@ -18,6 +18,7 @@ use ecpf_core::{Pt2, Real};
 use nalgebra::DMatrix;
 
 use crate::error::{Result, VisionError};
+use crate::simd::avx2_dispatch;
 
 /// A fitted thin-plate spline.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +28,99 @@ pub struct ThinPlateSpline {
     weights: Vec<[Real; 2]>,
     /// Affine part: `[a0, ax, ay]` for x and for y.
     affine: [[Real; 3]; 2],
+}
+
+avx2_dispatch! {
+    /// Solves `a x = b` in place by LU with partial pivoting, exactly as nalgebra's
+    /// `a.lu().solve(&b)` does it (the same pivots, the same operations in the same order, so
+    /// the same bits), for a column-major `dim × dim` matrix `a` and column-major right-hand
+    /// sides `b` (`b.len()` a multiple of `dim`). `a` ends up holding the factors and `b` the
+    /// solution; `pivots` is a buffer. False where the system is singular (a zero pivot), as
+    /// nalgebra's `None`. Written out because nalgebra's strided column updates stay scalar: this
+    /// one's run over contiguous columns, with AVX2 where the CPU has it.
+    fn lu_solve_in_place(
+        a: &mut [Real],
+        dim: usize,
+        b: &mut [Real],
+        pivots: &mut Vec<(usize, usize)>,
+    ) -> bool = lu_solve_kernel;
+}
+
+/// `y += (−s) x`, computed as nalgebra's `axpy(−s, x, 1)` computes it: `(−s)·xᵢ + yᵢ`.
+#[inline(always)]
+fn axpy_neg(y: &mut [Real], s: Real, x: &[Real]) {
+    let a = -s;
+    for (y, &x) in y.iter_mut().zip(x) {
+        *y += a * x; // (−s)·xᵢ + yᵢ: addition commutes, so the same bits
+    }
+}
+
+#[inline(always)]
+fn lu_solve_kernel(
+    a: &mut [Real],
+    dim: usize,
+    b: &mut [Real],
+    pivots: &mut Vec<(usize, usize)>,
+) -> bool {
+    if dim == 0 || a.len() != dim * dim || !b.len().is_multiple_of(dim) {
+        return false;
+    }
+    pivots.clear();
+    // Factorisation: nalgebra's `LU::new` (`gauss_step`, `gauss_step_swap`).
+    for i in 0..dim {
+        let column = &a[i * dim..(i + 1) * dim];
+        let mut piv = i;
+        let mut largest = column[i].abs();
+        for (r, v) in column.iter().enumerate().skip(i + 1) {
+            if v.abs() > largest {
+                largest = v.abs();
+                piv = r;
+            }
+        }
+        let diag = column[piv];
+        if diag == 0.0 {
+            continue;
+        }
+        if piv != i {
+            pivots.push((i, piv));
+            for c in 0..dim {
+                a.swap(c * dim + i, c * dim + piv);
+            }
+        }
+        let inv_diag = 1.0 / diag;
+        for v in &mut a[i * dim + i + 1..(i + 1) * dim] {
+            *v *= inv_diag;
+        }
+        let (left, right) = a.split_at_mut((i + 1) * dim);
+        let coeffs = &left[i * dim + i + 1..];
+        for column in right.chunks_exact_mut(dim) {
+            let p = column[i];
+            axpy_neg(&mut column[i + 1..], p, coeffs);
+        }
+    }
+    // Solution: nalgebra's `LU::solve_mut` (rows permuted, then the unit lower and the upper
+    // triangular solves, one right-hand side at a time).
+    for rhs in b.chunks_exact_mut(dim) {
+        for &(i, piv) in pivots.iter() {
+            rhs.swap(i, piv);
+        }
+        for i in 0..dim - 1 {
+            let coeff = rhs[i];
+            axpy_neg(&mut rhs[i + 1..], coeff, &a[i * dim + i + 1..(i + 1) * dim]);
+        }
+    }
+    for rhs in b.chunks_exact_mut(dim) {
+        for i in (0..dim).rev() {
+            let diag = a[i * dim + i];
+            if diag == 0.0 {
+                return false;
+            }
+            let coeff = rhs[i] / diag;
+            rhs[i] = coeff;
+            axpy_neg(&mut rhs[..i], coeff, &a[i * dim..i * dim + i]);
+        }
+    }
+    true
 }
 
 #[inline]
@@ -82,13 +176,13 @@ impl ThinPlateSpline {
         let reg = lambda * mean_dist * mean_dist;
         let mut l = DMatrix::<Real>::zeros(n + 3, n + 3);
         for i in 0..n {
-            for j in 0..n {
-                let v = if i == j {
-                    reg
-                } else {
-                    kernel((source[i] - source[j]).norm_squared())
-                };
+            l[(i, i)] = reg;
+            // U(‖cᵢ − cⱼ‖) is symmetric to the bit (the squared norm is), so each pair's
+            // kernel is computed once.
+            for j in (i + 1)..n {
+                let v = kernel((source[i] - source[j]).norm_squared());
                 l[(i, j)] = v;
+                l[(j, i)] = v;
             }
             let row = [1.0, source[i].x, source[i].y];
             for (k, &v) in row.iter().enumerate() {
@@ -96,17 +190,24 @@ impl ThinPlateSpline {
                 l[(n + k, i)] = v;
             }
         }
-        let mut rhs = DMatrix::<Real>::zeros(n + 3, 2);
+        let mut solution = DMatrix::<Real>::zeros(n + 3, 2);
         for (i, t) in target.iter().enumerate() {
-            rhs[(i, 0)] = t.x;
-            rhs[(i, 1)] = t.y;
+            solution[(i, 0)] = t.x;
+            solution[(i, 1)] = t.y;
         }
-        let lu = l.lu();
-        let solution = lu.solve(&rhs).ok_or(VisionError::InvalidParameter {
-            name: "control points",
-            value: format!("{n} points"),
-            expected: "points not all on one line (the system is singular)",
-        })?;
+        let solved = lu_solve_in_place(
+            l.as_mut_slice(),
+            n + 3,
+            solution.as_mut_slice(),
+            &mut Vec::new(),
+        );
+        if !solved {
+            return Err(VisionError::InvalidParameter {
+                name: "control points",
+                value: format!("{n} points"),
+                expected: "points not all on one line (the system is singular)",
+            });
+        }
         if solution.iter().any(|v| !v.is_finite()) {
             return Err(VisionError::InvalidParameter {
                 name: "control points",
@@ -161,5 +262,80 @@ impl ThinPlateSpline {
             }
         }
         e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The written-out LU gives nalgebra's solution to the bit, or fails where it does, on
+    /// thin-plate systems, random matrices, matrices that need every row swapped and singular
+    /// ones.
+    #[test]
+    fn the_written_out_lu_is_nalgebras_to_the_bit() {
+        let mut state = 3u64;
+        let mut uniform = || {
+            state = ecpf_core::rng::splitmix64(state);
+            (state >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        let mut cases: Vec<DMatrix<Real>> = Vec::new();
+        for dim in [1usize, 2, 3, 7, 16, 53, 103] {
+            cases.push(DMatrix::from_fn(dim, dim, |_, _| uniform()));
+            // Small diagonal: every step pivots.
+            cases.push(DMatrix::from_fn(dim, dim, |i, j| {
+                if i == j {
+                    1e-9
+                } else {
+                    1.0 + (i * 7 + j * 3) as Real % 5.0
+                }
+            }));
+        }
+        // Thin-plate systems of points in a frame.
+        for n in [3usize, 20, 100] {
+            let points: Vec<Pt2> = (0..n)
+                .map(|_| Pt2::new(300.0 * uniform(), 400.0 * uniform()))
+                .collect();
+            let mut l = DMatrix::<Real>::zeros(n + 3, n + 3);
+            for i in 0..n {
+                for j in 0..n {
+                    l[(i, j)] = if i == j {
+                        25.0
+                    } else {
+                        kernel((points[i] - points[j]).norm_squared())
+                    };
+                }
+                for (k, v) in [1.0, points[i].x, points[i].y].into_iter().enumerate() {
+                    l[(i, n + k)] = v;
+                    l[(n + k, i)] = v;
+                }
+            }
+            cases.push(l);
+        }
+        // Singular: a zero column, and two equal rows.
+        let mut zero_column = DMatrix::from_fn(5, 5, |_, _| uniform());
+        zero_column.column_mut(2).fill(0.0);
+        cases.push(zero_column);
+        let mut equal_rows = DMatrix::from_fn(6, 6, |_, _| uniform());
+        let row = equal_rows.row(1).clone_owned();
+        equal_rows.set_row(4, &row);
+        cases.push(equal_rows);
+        let mut pivots = Vec::new();
+        for m in cases {
+            let dim = m.nrows();
+            let rhs = DMatrix::from_fn(dim, 2, |_, _| uniform());
+            let expected = m.clone().lu().solve(&rhs);
+            let (mut a, mut b) = (m.clone(), rhs.clone());
+            let solved = lu_solve_in_place(a.as_mut_slice(), dim, b.as_mut_slice(), &mut pivots);
+            match expected {
+                Some(x) => {
+                    assert!(solved, "dim {dim}");
+                    let bits =
+                        |m: &DMatrix<Real>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&b), bits(&x), "dim {dim}");
+                }
+                None => assert!(!solved, "dim {dim}"),
+            }
+        }
     }
 }
