@@ -100,7 +100,9 @@ impl PackedShapeContexts {
 
     /// The shape contexts this packed form stands for, into `out` (its buffers are reused).
     pub fn unpack_into(&self, out: &mut ShapeContexts) {
-        out.clear();
+        // Every value is written below, so the buffers are only resized, not cleared: a
+        // buffer of the same size (the usual case, one exemplar after another) is not zeroed
+        // first.
         out.n = self.n;
         out.radial_bins = self.radial_bins;
         out.angular_bins = self.angular_bins;
