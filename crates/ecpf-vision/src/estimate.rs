@@ -455,27 +455,8 @@ impl ExemplarMatcher {
     /// A matcher over `set`: an [`ExemplarSet`], or an `Arc` of one to share it between
     /// matchers without copying its shape contexts.
     pub fn new(set: impl Into<Arc<ExemplarSet>>, params: MatchParams) -> Result<Self> {
-        let set: Arc<ExemplarSet> = set.into();
-        if set.is_empty() {
-            return Err(VisionError::Empty {
-                what: "exemplar set",
-            });
-        }
-        params.validate()?;
-        let shapemes = if uses_shapemes(&set, &params) {
-            Some(ShapemeIndex::build(&set, params.shapemes)?)
-        } else {
-            None
-        };
-        Ok(Self {
-            set,
-            params,
-            scratches: Vec::new(),
-            representatives: Vec::new(),
-            candidates: Vec::new(),
-            shapemes,
-            histogram: Vec::new(),
-            ranked: Vec::new(),
+        Self::with_stage(set.into(), params, |set| {
+            ShapemeIndex::build(set, params.shapemes)
         })
     }
 
@@ -492,7 +473,17 @@ impl ExemplarMatcher {
         params: MatchParams,
         index: ShapemeIndex,
     ) -> Result<Self> {
-        let set: Arc<ExemplarSet> = set.into();
+        Self::with_stage(set.into(), params, |set| {
+            index.check_belongs(set, params.shapemes).map(|()| index)
+        })
+    }
+
+    /// The matcher over `set`, with the shapeme stage from `stage` where `params` use one.
+    fn with_stage(
+        set: Arc<ExemplarSet>,
+        params: MatchParams,
+        stage: impl FnOnce(&ExemplarSet) -> Result<ShapemeIndex>,
+    ) -> Result<Self> {
         if set.is_empty() {
             return Err(VisionError::Empty {
                 what: "exemplar set",
@@ -500,8 +491,7 @@ impl ExemplarMatcher {
         }
         params.validate()?;
         let shapemes = if uses_shapemes(&set, &params) {
-            index.check_belongs(&set, params.shapemes)?;
-            Some(index)
+            Some(stage(&set)?)
         } else {
             None
         };
