@@ -1,5 +1,5 @@
-//! EC-PF on a sequence folder, from an application of your own: the default exemplar set
-//! (built once into a cache folder, then loaded), every frame of camera 0, the joints of each
+//! EC-PF on a sequence folder, from an application of your own: the default exemplar set and
+//! its matcher's shapeme index (built once into a cache folder, then loaded), every frame of camera 0, the joints of each
 //! frame printed in world coordinates and the mean error when the take has ground truth.
 //!
 //! `cargo run --release -p ecpf --example track_folder -- PATH/TO/SEQUENCE [CACHE_DIR]`
@@ -8,12 +8,12 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use ecpf::exemplars::{BuildParams, cached_exemplar_set};
+use ecpf::exemplars::{BuildParams, cached_exemplar_set, cached_matcher};
 use ecpf::run::{FrameRecord, FrameSink, InitMode, RunOptions, run_tracker};
 use ecpf::sequence::Sequence;
 use ecpf::{FrameSource, Silent};
 use ecpf_core::{BodyModel, Joint};
-use ecpf_vision::{ExemplarMatcher, MatchParams, Tracker, TrackerConfig};
+use ecpf_vision::{MatchParams, Tracker, TrackerConfig};
 
 /// Prints the pelvis and the head of each estimate, in metres in the world frame.
 struct PrintJoints(BodyModel);
@@ -49,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     eprintln!("exemplars: {status:?}");
 
     let config = TrackerConfig::default(); // EC-PF, 200 particles
-    let matcher = ExemplarMatcher::new(Arc::new(set), MatchParams::default())?;
+    let matcher = cached_matcher(Arc::new(set), MatchParams::default(), Some(&cache_dir))?;
     let model = BodyModel::new(info.body)?;
     let mut tracker = Tracker::new(
         config,
