@@ -19,6 +19,24 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
     h
 }
 
+/// Checks that `bytes` start with `magic`: otherwise a [`VisionError::InvalidParameter`]
+/// naming the file `what` and saying what was `expected`.
+pub(crate) fn check_magic(
+    bytes: &[u8],
+    magic: &[u8; 8],
+    what: &'static str,
+    expected: &'static str,
+) -> Result<()> {
+    if bytes.len() < magic.len() || &bytes[..magic.len()] != magic {
+        return Err(VisionError::InvalidParameter {
+            name: what,
+            value: "its first bytes".to_string(),
+            expected,
+        });
+    }
+    Ok(())
+}
+
 /// Appends little-endian values.
 #[derive(Default)]
 pub(crate) struct Writer {

@@ -13,7 +13,7 @@
 //! Deterministic: the same descriptors and settings give the same codebook, with or without
 //! rayon (every descriptor is assigned independently; sums run in index order).
 
-use crate::bytes::{Reader, Writer};
+use crate::bytes::{Reader, Writer, check_magic};
 use crate::exemplar::set::ExemplarSet;
 use crate::shape_context::{
     GroupBounds, PackedShapeContexts, ShapeContexts, bin_layout_mismatch, descriptor_cost,
@@ -159,15 +159,12 @@ impl ShapemeIndex {
     /// truncated or corrupted bytes, counts that do not fit them and non-finite values.
     pub fn from_bytes(bytes: &[u8], set: &ExemplarSet) -> Result<Self> {
         const WHAT: &str = "shapeme index";
-        if bytes.len() < SHAPEME_INDEX_MAGIC.len()
-            || &bytes[..SHAPEME_INDEX_MAGIC.len()] != SHAPEME_INDEX_MAGIC
-        {
-            return Err(VisionError::InvalidParameter {
-                name: WHAT,
-                value: "its first bytes".to_string(),
-                expected: "an ecpf shapeme index (magic ECPFSHM)",
-            });
-        }
+        check_magic(
+            bytes,
+            SHAPEME_INDEX_MAGIC,
+            WHAT,
+            "an ecpf shapeme index (magic ECPFSHM)",
+        )?;
         let r = &mut Reader::checked(WHAT, bytes, SHAPEME_INDEX_MAGIC.len())?;
         let version = r.u32()?;
         if version != SHAPEME_INDEX_VERSION {

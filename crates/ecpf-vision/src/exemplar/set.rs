@@ -3,7 +3,7 @@
 use ecpf_core::lift::{BONE_COUNT, DepthOrder};
 use ecpf_core::{BodyState, JOINT_COUNT, Pt2, Real, STATE_DIM};
 
-use crate::bytes::{Reader, Writer};
+use crate::bytes::{Reader, Writer, check_magic};
 use crate::error::{Result, VisionError};
 use crate::points::EdgePoint;
 use crate::shape_context::{
@@ -236,13 +236,12 @@ impl ExemplarSet {
             offset,
             expected,
         };
-        if bytes.len() < EXEMPLAR_MAGIC.len() || &bytes[..EXEMPLAR_MAGIC.len()] != EXEMPLAR_MAGIC {
-            return Err(VisionError::InvalidParameter {
-                name: "exemplar file",
-                value: "its first bytes".to_string(),
-                expected: "an ecpf exemplar file (magic ECPFEXM)",
-            });
-        }
+        check_magic(
+            bytes,
+            EXEMPLAR_MAGIC,
+            "exemplar file",
+            "an ecpf exemplar file (magic ECPFEXM)",
+        )?;
         if bytes.len() < EXEMPLAR_MAGIC.len() + 4 + 8 {
             return Err(corrupt(bytes.len(), "a complete header"));
         }
